@@ -1,0 +1,64 @@
+#pragma once
+// The arm's description, loaded from config/robot.json (the single source of truth).
+// SI units: metres, seconds, radians.
+#include <array>
+#include <filesystem>
+#include <string>
+
+#include "telerobot/rt/types.hpp"
+
+namespace telerobot::arm {
+
+using rt::JointArray;
+using rt::kJoints;
+
+struct JointConfig {
+  std::string name;
+  double min = 0.0;               // rad
+  double max = 0.0;               // rad
+  double max_velocity = 0.0;      // rad/s
+  double max_acceleration = 0.0;  // rad/s^2
+};
+
+struct DynamicsConfig {
+  double upper_arm_mass_kg = 2.0;
+  double forearm_mass_kg = 1.2;
+  double payload_mass_kg = 0.3;
+  double link_radius_m = 0.03;
+  JointArray armature_kg_m2{};       // reflected rotor inertia
+  JointArray joint_damping_n_m_s{};  // viscous friction
+  JointArray joint_friction_n_m{};   // Coulomb friction
+  JointArray torque_limit_n_m{};     // amplifier torque limit
+  int physics_substeps = 4;          // physics steps per control period
+};
+
+struct ServoConfig {
+  int64_t encoder_counts_per_rev = 819200;
+  int dac_bits = 16;
+  double dac_full_scale_rad_s = 2.0;         // velocity command at the largest D/A code
+  JointArray amplifier_velocity_gain_n_m_s{};  // amplifier's own velocity loop (P part)
+  JointArray kp_per_s{};                       // position loop, proportional
+  JointArray ki_per_s2{};                      // position loop, integral
+  double integral_limit_rad_s = 0.3;           // anti-windup bound on the integral term
+};
+
+struct RobotConfig {
+  std::string name;
+  double control_period_s = 0.001;
+  double shoulder_height_m = 0.25;
+  double upper_arm_m = 0.25;
+  double forearm_m = 0.25;
+  std::array<JointConfig, kJoints> joints{};
+  JointArray home{};
+  DynamicsConfig dynamics{};
+  ServoConfig servo{};
+
+  JointArray max_velocity() const;
+  JointArray max_acceleration() const;
+
+  // Throws telerobot::Error (invalid) naming the file and the field on a bad file.
+  static RobotConfig load(const std::filesystem::path& file);
+  static RobotConfig from_json_text(const std::string& text);
+};
+
+}  // namespace telerobot::arm

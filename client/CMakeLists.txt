@@ -1,0 +1,1 @@
+# owned by the server work (issue 3)

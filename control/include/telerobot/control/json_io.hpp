@@ -1,0 +1,33 @@
+#pragma once
+// JSON forms of the API's objects (API.md), shared by telerobotd and telerobot-sim.
+// Parsers validate every field and throw telerobot::Error(invalid) naming the field.
+#include <nlohmann/json.hpp>
+
+#include "telerobot/arm/robot_config.hpp"
+#include "telerobot/control/types.hpp"
+
+namespace telerobot::control {
+
+using nlohmann::json;
+
+// A motion request body. Checks types, finiteness, ranges (velocity > 0, allowance > 0,
+// increments > 0, acceleration limits > 0 and not above the robot's own); reachability is
+// the planner's job (422).
+planner::MotionRequest motion_request_from_json(const json& body, const arm::RobotConfig& robot);
+json to_json(const planner::MotionRequest& request);
+
+// {"seq", "position", "velocity"[, "policy"]}
+Increment increment_from_json(const json& body);
+
+json robot_to_json(const arm::RobotConfig& robot);
+json to_json(const MotionSummary& summary);
+json to_json(const MotionInfo& info);  // {"id","mode","status","message",...,"summary"?}
+// {"planned_duration_s","path_length_m","samples","preview":{"t","x","q"}}; the preview
+// keeps at most `max_preview_points` samples (evenly spaced, ends included).
+json to_json(const PlanResult& plan, std::size_t max_preview_points = 500);
+json to_json(const StateSnapshot& state);  // without "lock": the server adds it
+json to_json(const TelemetrySample& sample);
+json to_json(const Event& event);  // {"type":"event","event",...}
+json to_json(const LoopMetrics& metrics);
+
+}  // namespace telerobot::control

@@ -1,0 +1,121 @@
+#pragma once
+// Non-real-time data the local controller hands to its users (the server, the simulator).
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "telerobot/planner/motion_request.hpp"
+#include "telerobot/planner/trajectory.hpp"
+
+namespace telerobot::control {
+
+using arm::JointArray;
+using arm::Vec3;
+
+enum class ControllerState { idle, running, holding, stopping, estop, fault };
+const char* to_string(ControllerState state) noexcept;
+
+enum class MotionStatus { queued, running, done, stopped, failed };
+const char* to_string(MotionStatus status) noexcept;
+
+// One control cycle as telemetry (API.md "Stream").
+struct TelemetrySample {
+  uint64_t cycle = 0;
+  double t_s = 0.0;
+  JointArray q{};
+  JointArray q_ref{};
+  Vec3 x = Vec3::Zero();
+  Vec3 x_ref = Vec3::Zero();
+  ControllerState controller = ControllerState::idle;
+};
+
+// API.md "Motion summary". Figures cover the motion proper, not the approach move.
+struct MotionSummary {
+  planner::Mode mode = planner::Mode::high;
+  MotionStatus status = MotionStatus::done;
+  double completion_time_s = 0.0;
+  double planned_duration_s = 0.0;
+  double path_length_m = 0.0;
+  double max_tracking_error_m = 0.0;
+  double rms_tracking_error_m = 0.0;
+  double max_contour_error_m = 0.0;
+  double max_corner_deviation_m = 0.0;
+  double peak_speed_m_s = 0.0;
+  double peak_joint_velocity_ratio = 0.0;
+  double peak_joint_acceleration_ratio = 0.0;
+  uint64_t samples = 0;  // control cycles of the motion
+  uint64_t deadline_misses = 0;
+  std::vector<int> increments;  // per leg, low mode only
+  int stops = 0;                // times the arm came to rest inside a leg (low mode)
+  double wait_time_s = 0.0;     // time spent holding between increments (low mode)
+};
+
+struct MotionInfo {
+  std::string id;
+  planner::Mode mode = planner::Mode::high;
+  planner::Policy policy = planner::Policy::move_and_wait;
+  MotionStatus status = MotionStatus::queued;
+  std::string message;  // why it stopped or failed
+  double planned_duration_s = 0.0;
+  double path_length_m = 0.0;
+  uint64_t samples = 0;
+  double progress = 0.0;  // 0..1 of the planned samples executed
+  std::optional<MotionSummary> summary;  // once it has ended
+};
+
+// What POST /api/v1/plans answers.
+struct PlanResult {
+  planner::Trajectory approach;  // from where the arm is to the first waypoint (may be empty)
+  planner::Trajectory motion;    // the motion proper (high mode; low mode: the increments end to end)
+  double planned_duration_s = 0.0;
+  double path_length_m = 0.0;
+  std::vector<int> increments;  // low mode: count per leg
+};
+
+struct Increment {
+  uint64_t seq = 0;
+  Vec3 position = Vec3::Zero();
+  double velocity_m_s = 0.02;
+  planner::Policy policy = planner::Policy::blend;
+};
+
+struct IncrementAck {
+  uint64_t seq = 0;
+  std::size_t queued = 0;  // increments received and not finished
+};
+
+struct StateSnapshot {
+  ControllerState controller = ControllerState::idle;
+  JointArray q{};
+  Vec3 x = Vec3::Zero();
+  std::optional<std::string> motion_id;
+  uint64_t cycle = 0;
+  uint64_t last_increment_seq = 0;  // highest seq received
+  uint64_t done_increment_seq = 0;  // highest seq whose motion has finished
+  std::size_t queued_increments = 0;
+};
+
+struct Event {
+  std::string event;  // motion_started, motion_done, stopped, estop, fault, watchdog, increment_done, reset
+  std::optional<std::string> motion_id;
+  std::string message;
+  std::optional<uint64_t> seq;  // increment_done
+};
+
+struct Percentiles {
+  double p50 = 0.0, p99 = 0.0, p999 = 0.0, max = 0.0;
+};
+
+struct LoopMetrics {
+  double period_s = 0.001;
+  uint64_t cycles = 0;
+  uint64_t deadline_misses = 0;
+  uint64_t skipped_periods = 0;
+  uint64_t underruns = 0;
+  bool realtime_scheduling = false;  // SCHED_FIFO and mlockall took effect
+  Percentiles wake_latency_us;  // over the recent window
+  Percentiles compute_us;
+};
+
+}  // namespace telerobot::control
