@@ -41,8 +41,8 @@ class Kinematics {
 
   // Poses whose Jacobian determinant is below this (relative to L2*L3*reach) count as near
   // singular: the elbow nearly straight or the wrist point nearly on the waist axis.
-  static constexpr double kSingularRadiusM = 0.02;      // distance from the waist axis
-  static constexpr double kMinElbowSin = 0.1736;        // |sin q3| below this: arm almost straight
+  static constexpr double kSingularRadiusM = 0.02;  // distance from the waist axis
+  static constexpr double kMinElbowSin = 0.1736;    // |sin q3| below this: arm almost straight
 
  private:
   RobotConfig config_;

@@ -2,7 +2,9 @@
 // The arm's description, loaded from config/robot.json (the single source of truth).
 // SI units: metres, seconds, radians.
 #include <array>
+#include <cstdint>
 #include <filesystem>
+#include <numbers>
 #include <string>
 
 #include "telerobot/rt/types.hpp"
@@ -14,6 +16,7 @@ using rt::kJoints;
 
 struct JointConfig {
   std::string name;
+  std::string axis;               // "yaw" (waist) or "pitch" (shoulder, elbow)
   double min = 0.0;               // rad
   double max = 0.0;               // rad
   double max_velocity = 0.0;      // rad/s
@@ -35,11 +38,24 @@ struct DynamicsConfig {
 struct ServoConfig {
   int64_t encoder_counts_per_rev = 819200;
   int dac_bits = 16;
-  double dac_full_scale_rad_s = 2.0;         // velocity command at the largest D/A code
+  double dac_full_scale_rad_s = 2.0;           // velocity command at the largest D/A code
   JointArray amplifier_velocity_gain_n_m_s{};  // amplifier's own velocity loop (P part)
-  JointArray kp_per_s{};                       // position loop, proportional
-  JointArray ki_per_s2{};                      // position loop, integral
-  double integral_limit_rad_s = 0.3;           // anti-windup bound on the integral term
+  // Amplifier's velocity loop, I part: torque per radian of integrated velocity error. It
+  // is what holds a joint against gravity at a zero command.
+  JointArray amplifier_integral_gain_n_m_per_rad{};
+  JointArray kp_per_s{};              // position loop, proportional
+  JointArray ki_per_s2{};             // position loop, integral
+  double integral_limit_rad_s = 0.3;  // anti-windup bound on the integral term
+
+  // Largest D/A code, 2^(dac_bits-1) - 1. The amplifier clamps codes to +-this, so the
+  // velocity command is symmetric. @note real-time safe.
+  int32_t max_dac_code() const noexcept { return (int32_t{1} << (dac_bits - 1)) - 1; }
+  // Velocity command of one D/A code step. @note real-time safe.
+  double rad_s_per_code() const noexcept { return dac_full_scale_rad_s / max_dac_code(); }
+  // Joint angle of one encoder count. @note real-time safe.
+  double rad_per_count() const noexcept {
+    return 2.0 * std::numbers::pi / static_cast<double>(encoder_counts_per_rev);
+  }
 };
 
 struct RobotConfig {
@@ -55,6 +71,8 @@ struct RobotConfig {
 
   JointArray max_velocity() const;
   JointArray max_acceleration() const;
+  JointArray joint_min() const;
+  JointArray joint_max() const;
 
   // Throws telerobot::Error (invalid) naming the file and the field on a bad file.
   static RobotConfig load(const std::filesystem::path& file);

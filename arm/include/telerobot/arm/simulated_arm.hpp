@@ -34,9 +34,13 @@ class SimulatedArm final : public rt::ServoInterface {
   JointArray true_position() const noexcept;
   JointArray true_velocity() const noexcept;
   JointArray applied_torque() const noexcept;
+  // Velocity command the amplifiers act on, after D/A clamping and quantisation (rad/s).
+  JointArray velocity_command() const noexcept;
   // End-effector site position as MuJoCo computes it (after forward kinematics).
   std::array<double, 3> site_position() const noexcept;
-  // Sets the joint angles (at rest) and recomputes the kinematics. Not real-time safe.
+  // Sets the joint angles (at rest, velocity command zero, amplifier integrals holding the
+  // gravity torque) and recomputes the kinematics. Throws Error(invalid) outside the joint
+  // ranges. Not real-time safe.
   void set_position(const JointArray& q);
 
  private:

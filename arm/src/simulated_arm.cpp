@@ -1,0 +1,163 @@
+#include "telerobot/arm/simulated_arm.hpp"
+
+#include <mujoco/mujoco.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <numbers>
+
+#include "servo_amplifier.hpp"
+#include "telerobot/error.hpp"
+
+namespace telerobot::arm {
+namespace {
+
+constexpr const char* kModelFileName = "telerobot_arm.xml";
+// set_position() accepts angles this far outside a range (rounding of a pose on the limit).
+constexpr double kRangeToleranceRad = 1e-9;
+
+// Compiles MJCF text through MuJoCo's in-memory file system, so no temporary file exists.
+mjModel* compile_model(const std::string& xml) {
+  // mjVFS holds 2000 file names of 1000 bytes: far too big for the stack.
+  auto vfs = std::make_unique<mjVFS>();
+  mj_defaultVFS(vfs.get());
+  if (mj_makeEmptyFileVFS(vfs.get(), kModelFileName, static_cast<int>(xml.size())) != 0) {
+    throw Error(ErrorKind::internal, "simulation_error", "MuJoCo: cannot create the in-memory model file");
+  }
+  const int index = mj_findFileVFS(vfs.get(), kModelFileName);
+  std::memcpy(vfs->filedata[index], xml.data(), xml.size());
+  char error[1024] = "";
+  mjModel* model = mj_loadXML(kModelFileName, vfs.get(), error, sizeof error);
+  mj_deleteVFS(vfs.get());
+  if (model == nullptr) {
+    throw Error(ErrorKind::internal, "simulation_error",
+                std::string("MuJoCo rejected the arm model: ") + error);
+  }
+  return model;
+}
+
+AmplifierGains gains(const RobotConfig& config, std::size_t i) noexcept {
+  return {config.servo.amplifier_velocity_gain_n_m_s[i], config.servo.amplifier_integral_gain_n_m_per_rad[i],
+          config.dynamics.torque_limit_n_m[i]};
+}
+
+}  // namespace
+
+SimulatedArm::SimulatedArm(const RobotConfig& config, const JointArray& q0) : config_(config) {
+  model_ = compile_model(make_mjcf(config_));
+  data_ = mj_makeData(model_);
+  if (data_ == nullptr) {
+    mj_deleteModel(model_);
+    throw Error(ErrorKind::internal, "simulation_error", "MuJoCo: cannot allocate the simulation data");
+  }
+  site_id_ = mj_name2id(model_, mjOBJ_SITE, "ee");
+  // The generated model has exactly one hinge dof and one motor per joint, in joint order;
+  // everything below indexes qpos, qvel and ctrl by joint number on that basis.
+  if (model_->nq != static_cast<int>(kJoints) || model_->nv != static_cast<int>(kJoints) ||
+      model_->nu != static_cast<int>(kJoints) || site_id_ < 0) {
+    mj_deleteData(data_);
+    mj_deleteModel(model_);
+    throw Error(ErrorKind::internal, "simulation_error",
+                "MuJoCo: the generated arm model has an unexpected shape");
+  }
+  try {
+    set_position(q0);
+  } catch (...) {
+    mj_deleteData(data_);
+    mj_deleteModel(model_);
+    throw;
+  }
+}
+
+SimulatedArm::~SimulatedArm() {
+  mj_deleteData(data_);
+  mj_deleteModel(model_);
+}
+
+void SimulatedArm::read_counts(rt::CountArray& counts) noexcept {
+  const double counts_per_rad =
+      static_cast<double>(config_.servo.encoder_counts_per_rev) / (2.0 * std::numbers::pi);
+  for (std::size_t i = 0; i < kJoints; ++i) counts[i] = std::llround(data_->qpos[i] * counts_per_rad);
+}
+
+void SimulatedArm::write_dac(const rt::DacArray& codes) noexcept {
+  const int32_t max_code = config_.servo.max_dac_code();
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    velocity_command_[i] = std::clamp(codes[i], -max_code, max_code) * config_.servo.rad_s_per_code();
+  }
+}
+
+void SimulatedArm::advance(double period_s) noexcept {
+  if (!(period_s > 0.0)) return;
+  const double dt_s = model_->opt.timestep;
+  const long steps = std::max(1L, std::lround(period_s / dt_s));
+  for (long step = 0; step < steps; ++step) {
+    // The amplifier samples the velocity once per substep, like an analogue loop would
+    // continuously; ctrl then stays constant while MuJoCo integrates the substep.
+    for (std::size_t i = 0; i < kJoints; ++i) {
+      const double error_rad_s = velocity_command_[i] - data_->qvel[i];
+      torque_[i] = amplifier_torque(gains(config_, i), amp_integral_[i], error_rad_s, dt_s);
+      data_->ctrl[i] = torque_[i];
+    }
+    mj_step(model_, data_);
+  }
+}
+
+JointArray SimulatedArm::true_position() const noexcept {
+  JointArray q{};
+  for (std::size_t i = 0; i < kJoints; ++i) q[i] = data_->qpos[i];
+  return q;
+}
+
+JointArray SimulatedArm::true_velocity() const noexcept {
+  JointArray qd{};
+  for (std::size_t i = 0; i < kJoints; ++i) qd[i] = data_->qvel[i];
+  return qd;
+}
+
+JointArray SimulatedArm::applied_torque() const noexcept {
+  // actuator_force is what MuJoCo applied (after its own ctrlrange clamp); gear is 1.
+  JointArray tau{};
+  for (std::size_t i = 0; i < kJoints; ++i) tau[i] = data_->actuator_force[i];
+  return tau;
+}
+
+JointArray SimulatedArm::velocity_command() const noexcept {
+  return velocity_command_;
+}
+
+std::array<double, 3> SimulatedArm::site_position() const noexcept {
+  // After mj_step the poses in data_ belong to the state before the last integration, so
+  // recompute them for the current joint angles.
+  mj_kinematics(model_, data_);
+  const mjtNum* p = data_->site_xpos + 3 * site_id_;
+  return {p[0], p[1], p[2]};
+}
+
+void SimulatedArm::set_position(const JointArray& q) {
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    const JointConfig& joint = config_.joints[i];
+    if (!(q[i] >= joint.min - kRangeToleranceRad && q[i] <= joint.max + kRangeToleranceRad)) {
+      throw Error(ErrorKind::invalid, "invalid_position",
+                  "simulated arm: joint '" + joint.name + "' position " + std::to_string(q[i]) +
+                      " rad is outside its range [" + std::to_string(joint.min) + ", " +
+                      std::to_string(joint.max) + "]");
+    }
+  }
+  mj_resetData(model_, data_);
+  for (std::size_t i = 0; i < kJoints; ++i) data_->qpos[i] = q[i];
+  mj_forward(model_, data_);
+  // At rest qfrc_bias is the gravity torque; preloading the amplifier integrals with it puts
+  // the arm in equilibrium, so the first control periods see no sag transient.
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    velocity_command_[i] = 0.0;
+    amp_integral_[i] = amplifier_preload(gains(config_, i), data_->qfrc_bias[i]);
+    torque_[i] = gains(config_, i).ki_n_m_per_rad * amp_integral_[i];
+    data_->ctrl[i] = torque_[i];
+  }
+  mj_forward(model_, data_);
+}
+
+}  // namespace telerobot::arm
