@@ -1,0 +1,510 @@
+// The console once logged in: status, lock, motion, jog, plots, 3D view, history.
+// Message handlers only store data; one requestAnimationFrame loop draws.
+
+import { api, get_text } from './api.js';
+import { show_error, clear_error, hide_banner } from './errors.js';
+import { Stream } from './stream.js';
+import { Telemetry, static_dataset } from './telemetry.js';
+import { Plots } from './plots.js';
+import { View3D } from './view3d.js';
+import { links_of, forward } from './kinematics.js';
+import { WaypointEditor } from './waypoints.js';
+import { Jog } from './jog.js';
+import { History } from './history.js';
+import { bind_keys } from './keys.js';
+
+const $ = (id) => document.querySelector(`[data-testid="${id}"]`);
+const LEASE_S = 30;
+const READOUT_MS = 100;
+
+function fmt_m(v) { return Number.isFinite(v) ? v.toFixed(4) : '–'; }
+
+export class Console {
+  constructor(session) {
+    this.role = session.role;
+    this.identity = session.identity;
+    this.controller = 'unknown';
+    this.lock = { holder: null, expires_in_s: 0 };
+    this.motion = null;          // {id, planned_duration_s, t0, status}
+    this.rtts = [];
+    this.dropped = 0;
+    this.gaps = 0;
+    this.readout_ms = 0;
+    this.shown_version = -1;
+    this.frames = 0;
+    this.started = new Map(); // motion id -> telemetry t of its motion_started event
+    this.ended = new Map();   // motion id -> 'done' | 'stopped', for events that beat the POST answer
+  }
+
+  async start() {
+    $('role').textContent = this.role;
+    const params = new URLSearchParams(location.search);
+    this.robot = await api.robot().catch((e) => { show_error($('motion-error'), 'Robot description', e); return null; });
+    const n = this.robot?.joints?.length || 3;
+    this.links = links_of(this.robot);
+    this.joint_names = (this.robot?.joints ?? []).map((j) => j.name);
+    this.telemetry = new Telemetry(n);
+    this.live = { ring: this.telemetry.ring, label: 'live' };
+    this.view = new View3D($('view-3d'), this.links);
+    this.plots = new Plots({ joints: $('plot-joints'), cartesian: $('plot-cartesian'), speed: $('plot-speed'), error: $('plot-error') },
+      this.telemetry.L, this.joint_names, { on_user_zoom: () => this.show_paused() });
+    this.build_joint_readout(n);
+
+    this.editor = new WaypointEditor({
+      on_change: (ed) => this.view.set_waypoints(ed.points),
+      get_current_x: () => this.measured_x(),
+      on_error: (where, ctx, e) => show_error(where, ctx, e),
+      on_ok: () => hide_banner(),
+    });
+    this.editor.set_points(this.default_points());
+
+    this.stream = new Stream({
+      on_state: (s) => this.set_link(s),
+      on_telemetry: (m) => this.on_telemetry(m),
+      on_event: (m) => this.on_event(m),
+      on_dropped: (k) => { this.dropped += k; $('dropped').textContent = `dropped: ${this.dropped}`; },
+      on_gap: (k) => { this.gaps += k; },
+      on_reply: (m) => this.jog.on_reply(m),
+    });
+    const rate = Number(params.get('rate'));
+    if (rate > 0) {
+      const sel = $('telemetry-rate');
+      if (![...sel.options].some((o) => o.value === String(rate))) sel.add(new Option(`${rate} Hz`, String(rate)));
+      sel.value = String(rate);
+    }
+    this.stream.rate_hz = Number($('telemetry-rate').value);
+
+    this.jog = new Jog({
+      stream: this.stream, api,
+      get_measured_x: () => this.measured_x(),
+      can_command: () => this.why_not_command(),
+      ensure_lock: () => this.ensure_lock(),
+      is_moving: () => this.controller === 'running' || this.controller === 'stopping',
+      on_error: (e) => show_error($('jog-error'), 'Jog', e),
+      on_ok: () => clear_error($('jog-error')),
+      on_target: (t) => { $('jog-target').textContent = t.map(fmt_m).join(', '); },
+      on_gamepad: (name) => { $('gamepad-state').textContent = 'Gamepad: ' + (name || 'none'); },
+      on_stop: () => this.stop(),
+      on_estop: () => this.estop(),
+    });
+
+    this.history = new History({
+      api: { ...api, get_text }, tbody: $('motion-list').querySelector('tbody'),
+      on_error: (where, ctx, e) => show_error(where, ctx, e),
+      on_open: (id, csv) => this.open_record(id, csv), err_el: $('history-error'),
+    });
+
+    this.bind_controls();
+    bind_keys(this);
+    this.update_controls();
+    this.stream.open();
+    await this.poll_state();
+    this.history.refresh();
+    this.state_timer = setInterval(() => this.poll_state(), 1000);
+    this.rtt_timer = setInterval(() => this.measure_rtt(), 2000);
+    this.measure_rtt();
+    requestAnimationFrame((t) => this.frame(t));
+  }
+
+  default_points() {
+    // A small square in front of the home pose, so Plan works out of the box.
+    const home = this.robot?.home;
+    const x = home ? forward(home, this.links) : [0.3, 0, 0.3];
+    const r = (v) => Math.round(v * 1000) / 1000;
+    return [[r(x[0]), r(x[1]), r(x[2])], [r(x[0]), r(x[1] + 0.05), r(x[2])], [r(x[0]), r(x[1] + 0.05), r(x[2] - 0.05)], [r(x[0]), r(x[1]), r(x[2])]];
+  }
+
+  build_joint_readout(n) {
+    const dl = $('joint-readout');
+    this.joint_dd = [];
+    for (let i = 0; i < n; i++) {
+      const div = document.createElement('div');
+      const dt = document.createElement('dt'); dt.textContent = this.joint_names[i] ?? `q${i + 1}`;
+      const dd = document.createElement('dd'); dd.dataset.testid = `pos-q${i + 1}`; dd.textContent = '–';
+      div.append(dt, dd); dl.appendChild(div); this.joint_dd.push(dd);
+    }
+  }
+
+  // ---- state ----------------------------------------------------------------------------------
+
+  measured_x() {
+    const s = this.telemetry?.latest;
+    if (s && s.x) return s.x;
+    return this.state_x ?? null;
+  }
+
+  is_my_lock() {
+    return this.lock.holder !== null && this.identity !== null && this.lock.holder === this.identity;
+  }
+
+  /** Why this page may not command now, or null when it may. */
+  why_not_command() {
+    if (this.role === 'observer') return 'You are logged in as an observer: observers see everything and command nothing.';
+    const h = this.lock.holder;
+    if (h !== null && this.identity !== null && h !== this.identity) return `The operator lock is held by ${h}.`;
+    return null;
+  }
+
+  async ensure_lock() {
+    if (this.is_my_lock() && this.lock.expires_in_s > 5) return;
+    await this.take_lock();
+  }
+
+  async take_lock() {
+    const res = await api.take_lock(LEASE_S);
+    this.identity = res.holder ?? this.identity;
+    this.lock = { holder: res.holder ?? this.identity, expires_in_s: res.expires_in_s ?? LEASE_S };
+    const s = JSON.parse(sessionStorage.getItem('telerobot.session') ?? '{}');
+    sessionStorage.setItem('telerobot.session', JSON.stringify({ ...s, role: this.role, identity: this.identity }));
+    this.show_lock();
+  }
+
+  async poll_state() {
+    try {
+      const st = await api.state();
+      this.set_controller(st.controller);
+      if (Array.isArray(st.x)) this.state_x = st.x;
+      if (st.lock) this.lock = { holder: st.lock.holder ?? null, expires_in_s: st.lock.expires_in_s ?? 0 };
+      this.show_lock();
+      // The console keeps the lease while it holds the lock; Release gives it back.
+      if (this.is_my_lock() && this.lock.expires_in_s < LEASE_S / 2 && !this.renewing) {
+        this.renewing = true;
+        api.take_lock(LEASE_S).catch(() => {}).finally(() => { this.renewing = false; });
+      }
+      if (this.stream.state !== 'connected') this.set_link(this.stream.state);
+    } catch (e) {
+      if (e.status === 401) { this.set_link('logged out'); show_error($('lock-error'), 'Session', e); }
+      else if (e.status === 0) this.set_link('offline');
+    }
+  }
+
+  async measure_rtt() {
+    const t0 = performance.now();
+    try {
+      await api.health();
+      this.rtts.push(performance.now() - t0);
+      if (this.rtts.length > 5) this.rtts.shift();
+      const sorted = [...this.rtts].sort((a, b) => a - b);
+      const med = sorted[sorted.length >> 1];
+      const el = $('rtt');
+      el.textContent = `${med.toFixed(med < 10 ? 1 : 0)} ms`;
+      el.dataset.ms = med.toFixed(2);
+    } catch {
+      $('rtt').textContent = 'no answer';
+    }
+  }
+
+  set_link(s) {
+    const el = $('connection-state');
+    el.textContent = s; el.dataset.state = s;
+  }
+
+  set_controller(c) {
+    if (!c || c === this.controller) return;
+    this.controller = c;
+    const el = $('controller-state');
+    el.textContent = c; el.dataset.state = c;
+    this.update_controls();
+  }
+
+  show_lock() {
+    const h = this.lock.holder;
+    const el = $('lock-holder');
+    const mine = this.is_my_lock();
+    el.textContent = h === null ? 'nobody' : `${h}${mine ? ' (you)' : ''} · ${Math.max(0, Math.round(this.lock.expires_in_s))} s`;
+    el.dataset.holder = h ?? '';
+    el.dataset.mine = String(mine);
+    this.update_controls();
+  }
+
+  /** Enables what this page may do now and says why the rest is off. */
+  update_controls() {
+    const observer = this.role === 'observer';
+    const why = this.why_not_command();
+    const held_elsewhere = !observer && why !== null;
+    for (const p of document.querySelectorAll('[data-why]')) { p.textContent = why ?? ''; p.hidden = why === null; }
+    const cmd = ['execute-button', 'jog-x-plus', 'jog-x-minus', 'jog-y-plus', 'jog-y-minus', 'jog-z-plus', 'jog-z-minus'];
+    for (const id of cmd) {
+      const b = $(id);
+      if (b.dataset.title0 === undefined) b.dataset.title0 = b.title;
+      b.disabled = why !== null;
+      b.title = why ?? b.dataset.title0;
+    }
+    // STOP stays available to anyone who may operate: the server decides about the lock.
+    $('stop-button').disabled = observer;
+    $('estop-button').disabled = observer;
+    const resettable = this.controller === 'estop' || this.controller === 'fault';
+    $('reset-button').disabled = observer || !resettable;
+    $('lock-take').disabled = observer || held_elsewhere || this.is_my_lock();
+    $('lock-release').disabled = observer || !this.is_my_lock();
+    for (const id of ['stop-button', 'estop-button', 'lock-take', 'lock-release', 'reset-button']) {
+      const b = $(id);
+      if (b.dataset.title0 === undefined) b.dataset.title0 = b.title;
+      b.title = observer ? why : b.dataset.title0;
+    }
+  }
+
+  // ---- stream ---------------------------------------------------------------------------------
+
+  on_telemetry(msg) {
+    this.telemetry.ingest(msg);
+    const s = this.telemetry.latest;
+    if (!s) return;
+    if (s.controller) this.set_controller(s.controller);
+    if (!this.plots.static || this.plots.static.label === 'plan') this.view.add_trail(s.x);
+    if (this.motion && this.motion.t0 === null && this.motion.started) this.motion.t0 = s.t;
+  }
+
+  on_event(ev) {
+    this.jog.on_event(ev);
+    const m = this.motion;
+    switch (ev.event) {
+      case 'motion_started':
+        // The event may come before the answer to POST /motions: remember when each one started.
+        this.started.set(ev.motion_id, this.telemetry.latest?.t ?? null);
+        if (this.started.size > 20) this.started.delete(this.started.keys().next().value);
+        if (m && (ev.motion_id === m.id || !m.started)) { m.started = true; m.t0 = this.telemetry.latest?.t ?? null; }
+        if (this.plots.static) this.to_live();
+        break;
+      case 'motion_done':
+      case 'stopped':
+        if (ev.motion_id) this.ended.set(ev.motion_id, ev.event === 'motion_done' ? 'done' : 'stopped');
+        if (this.ended.size > 20) this.ended.delete(this.ended.keys().next().value);
+        if (m && (!ev.motion_id || ev.motion_id === m.id)) this.finish_motion(ev.event === 'motion_done' ? 'done' : 'stopped');
+        this.history.refresh();
+        break;
+      case 'estop':
+      case 'fault':
+        if (m) this.finish_motion(ev.event);
+        this.set_controller(ev.event === 'estop' ? 'estop' : 'fault');
+        if (ev.event === 'fault') show_error($('safety-error'), 'Fault', new Error(ev.message ?? 'The controller reported a fault.'));
+        this.history.refresh();
+        break;
+      case 'watchdog':
+        show_error($('jog-error'), 'Watchdog', new Error(ev.message ?? 'The server halted the live increments: no heartbeat for 0.5 s.'));
+        break;
+      case 'lock_changed':
+        this.poll_state();
+        break;
+      default: break;
+    }
+  }
+
+  finish_motion(status) {
+    const m = this.motion;
+    if (!m) return;
+    m.status = status;
+    const bar = $('motion-progress');
+    if (status === 'done') bar.value = 1;
+    $('motion-progress-text').textContent = `${m.id}: ${status}`;
+    this.motion = null;
+  }
+
+  // ---- commands -------------------------------------------------------------------------------
+
+  bind_controls() {
+    $('lock-take').addEventListener('click', async () => {
+      clear_error($('lock-error'));
+      try { await this.take_lock(); } catch (e) { show_error($('lock-error'), 'Take lock', e); }
+      this.poll_state();
+    });
+    $('lock-release').addEventListener('click', async () => {
+      clear_error($('lock-error'));
+      try { await api.release_lock(); this.lock = { holder: null, expires_in_s: 0 }; this.show_lock(); } catch (e) { show_error($('lock-error'), 'Release lock', e); }
+      this.poll_state();
+    });
+    $('stop-button').addEventListener('click', () => this.stop());
+    $('estop-button').addEventListener('click', () => this.estop());
+    $('reset-button').addEventListener('click', () => this.reset());
+    $('plan-button').addEventListener('click', () => this.plan());
+    $('execute-button').addEventListener('click', () => this.execute());
+    const jog_buttons = { 'jog-x-plus': [0, 1], 'jog-x-minus': [0, -1], 'jog-y-plus': [1, 1], 'jog-y-minus': [1, -1], 'jog-z-plus': [2, 1], 'jog-z-minus': [2, -1] };
+    for (const [id, [axis, sign]] of Object.entries(jog_buttons)) $(id).addEventListener('click', () => this.jog_step(axis, sign));
+    $('plot-pause').addEventListener('click', () => { this.plots.set_paused(!this.plots.paused); this.show_paused(); });
+    $('plot-live').addEventListener('click', () => this.to_live());
+    $('plot-window').addEventListener('change', (e) => this.plots.set_window(Number(e.target.value)));
+    $('telemetry-rate').addEventListener('change', (e) => this.stream.subscribe(Number(e.target.value)));
+    $('view-reset').addEventListener('click', () => this.view.reset_view());
+    $('trail-clear').addEventListener('click', () => this.view.clear_trail());
+    $('history-refresh').addEventListener('click', () => this.history.refresh());
+  }
+
+  jog_step(axis, sign) {
+    const step = Number($('jog-step-input').value);
+    const vel = Number($('jog-velocity-input').value);
+    if (!(step > 0) || !(vel > 0)) { show_error($('jog-error'), 'Jog', new Error('Step and speed must be positive numbers.')); return; }
+    this.jog.step(axis, sign * step, vel);
+  }
+
+  show_paused() {
+    const b = $('plot-pause');
+    b.setAttribute('aria-pressed', String(this.plots.paused));
+    b.textContent = this.plots.paused ? 'Resume' : 'Pause';
+  }
+
+  to_live() {
+    this.plots.set_static(null);
+    this.show_paused();
+    const el = $('plot-source');
+    el.textContent = 'live'; el.dataset.source = 'live';
+  }
+
+  async stop() {
+    const err = $('safety-error');
+    clear_error(err);
+    this.jog.forget();
+    try {
+      try { await api.stop(); } catch (e) {
+        if (e.status !== 409 || this.lock.holder !== null) throw e;
+        await this.take_lock(); // nobody held the lock: take it and stop
+        await api.stop();
+      }
+    } catch (e) { show_error(err, 'STOP', e); }
+    this.poll_state();
+  }
+
+  async estop() {
+    const err = $('safety-error');
+    clear_error(err);
+    this.jog.forget();
+    this.estop_sent_ms = performance.now();
+    try { await api.estop(); this.set_controller('estop'); } catch (e) { show_error(err, 'E-STOP', e); }
+    this.poll_state();
+  }
+
+  async reset() {
+    const err = $('safety-error');
+    clear_error(err);
+    try { await this.ensure_lock(); await api.reset(); hide_banner(); } catch (e) { show_error(err, 'Reset', e); }
+    this.poll_state();
+  }
+
+  request_or_error() {
+    const err = $('motion-error');
+    clear_error(err);
+    this.editor.mark_row(-1);
+    try { return this.editor.request(); } catch (e) { show_error($('editor-error'), 'Motion request', e); return null; }
+  }
+
+  show_request_error(context, e) {
+    show_error($('motion-error'), context, e);
+    const d = e.details ?? {};
+    const i = d.index ?? d.waypoint ?? d.waypoint_index;
+    if (Number.isInteger(i)) this.editor.mark_row(i);
+  }
+
+  async plan() {
+    const req = this.request_or_error();
+    if (!req) return;
+    clear_error($('editor-error'));
+    const btn = $('plan-button');
+    btn.disabled = true;
+    try {
+      const p = await api.plan(req);
+      this.last_plan = p;
+      const info = $('plan-info');
+      info.textContent = `Planned: ${p.planned_duration_s?.toFixed?.(2) ?? '?'} s, path ${p.path_length_m?.toFixed?.(3) ?? '?'} m, ${p.samples ?? '?'} samples.`;
+      info.dataset.duration = String(p.planned_duration_s ?? '');
+      this.show_preview(p.preview);
+      hide_banner();
+    } catch (e) {
+      this.show_request_error('Plan', e);
+    } finally {
+      btn.disabled = false;
+    }
+  }
+
+  show_preview(pv) {
+    if (!pv || !Array.isArray(pv.t) || !Array.isArray(pv.x)) { this.view.set_path([]); return; }
+    this.view.set_path(pv.x);
+    const n = this.telemetry.L.n;
+    const count = Math.min(pv.t.length, pv.x.length);
+    const q = Array.isArray(pv.q) && pv.q.length >= count ? pv.q : null;
+    const zeros = new Array(n).fill(NaN);
+    const ds = static_dataset(n, (i) => ({ t: pv.t[i], q: q ? q[i] : zeros, q_ref: q ? q[i] : zeros, x: pv.x[i], x_ref: pv.x[i] }), count, 'plan');
+    this.plots.set_static(ds);
+    this.show_paused();
+    const el = $('plot-source');
+    el.textContent = 'plan preview'; el.dataset.source = 'plan';
+  }
+
+  async execute() {
+    const req = this.request_or_error();
+    if (!req) return;
+    clear_error($('editor-error'));
+    const btn = $('execute-button');
+    btn.disabled = true;
+    try {
+      await this.ensure_lock();
+      const res = await api.execute(req);
+      const seen = this.started.has(res.id);
+      this.motion = { id: res.id, planned_duration_s: res.planned_duration_s ?? this.last_plan?.planned_duration_s ?? null,
+        t0: seen ? this.started.get(res.id) : null, started: seen };
+      $('motion-progress').value = 0;
+      $('motion-progress-text').textContent = `${res.id}: starting`;
+      if (this.ended.has(res.id)) this.finish_motion(this.ended.get(res.id));
+      this.jog.forget();
+      this.to_live();
+      hide_banner();
+      this.history.refresh();
+    } catch (e) {
+      this.show_request_error('Execute', e);
+    } finally {
+      btn.disabled = this.why_not_command() !== null;
+    }
+  }
+
+  open_record(id, csv) {
+    const n = this.telemetry.L.n, c = csv.cols;
+    const need = ['t', 'x', 'y', 'z'];
+    for (const k of need) if (!c[k]) throw new Error(`The record has no "${k}" column.`);
+    const col = (name, i) => c[`${name}_${i + 1}`];
+    const stride = Math.max(1, Math.ceil(csv.rows / 6000));
+    const count = Math.floor((csv.rows - 1) / stride) + 1;
+    const q = [], qr = [];
+    const ds = static_dataset(n, (k) => {
+      const i = k * stride;
+      for (let j = 0; j < n; j++) { q[j] = col('q', j)?.[i] ?? NaN; qr[j] = col('q_ref', j)?.[i] ?? q[j]; }
+      const x = [c.x[i], c.y[i], c.z[i]];
+      const xr = c.x_ref ? [c.x_ref[i], c.y_ref[i], c.z_ref[i]] : x;
+      return { t: c.t[i], q, q_ref: qr, x, x_ref: xr };
+    }, count, 'record');
+    this.plots.set_static(ds);
+    this.show_paused();
+    const el = $('plot-source');
+    el.textContent = `record ${id}`; el.dataset.source = 'record';
+    const pts = [];
+    for (let k = 0; k < count; k++) { const i = k * stride; pts.push([c.x[i], c.y[i], c.z[i]]); }
+    this.view.set_trail(pts);
+  }
+
+  // ---- drawing --------------------------------------------------------------------------------
+
+  frame(now) {
+    requestAnimationFrame((t) => this.frame(t));
+    this.frames++;
+    this.jog.poll_gamepad(Number($('jog-step-input').value) || 0.01, Number($('jog-velocity-input').value) || 0.05);
+    const tel = this.telemetry;
+    if (tel.latest_version !== this.shown_version && tel.latest) {
+      this.shown_version = tel.latest_version;
+      const s = tel.latest;
+      this.view.set_pose(s.q, s.x_ref);
+      if (now - this.readout_ms >= READOUT_MS) {
+        this.readout_ms = now;
+        $('pos-x').textContent = fmt_m(s.x[0]); $('pos-y').textContent = fmt_m(s.x[1]); $('pos-z').textContent = fmt_m(s.x[2]);
+        for (let i = 0; i < this.joint_dd.length; i++) this.joint_dd[i].textContent = Number.isFinite(s.q[i]) ? s.q[i].toFixed(4) : '–';
+        this.update_progress(s.t);
+      }
+    }
+    this.plots.frame(this.live);
+    this.view.frame();
+  }
+
+  update_progress(t) {
+    const m = this.motion;
+    if (!m || m.t0 === null || !(m.planned_duration_s > 0)) return;
+    const p = Math.min(1, Math.max(0, (t - m.t0) / m.planned_duration_s));
+    $('motion-progress').value = p;
+    $('motion-progress-text').textContent = `${m.id}: ${(p * 100).toFixed(0)} %`;
+  }
+}

@@ -1,0 +1,87 @@
+// Entry point: log in (token from the URL fragment or the form), then start the console.
+
+import { api, ApiError } from './api.js';
+import { init_errors, show_error, clear_error } from './errors.js';
+import { Console } from './console.js';
+
+const $ = (id) => document.querySelector(`[data-testid="${id}"]`);
+
+/** Reads and removes #token=... before anything else runs, so it is never kept in the history. */
+function take_fragment_token() {
+  if (!location.hash || location.hash.length < 2) return null;
+  const params = new URLSearchParams(location.hash.slice(1));
+  const token = params.get('token');
+  if (token !== null) {
+    params.delete('token');
+    const rest = params.toString();
+    history.replaceState(null, '', location.pathname + location.search + (rest ? '#' + rest : ''));
+  }
+  return token;
+}
+
+function show_login(show) {
+  document.getElementById('login').hidden = !show;
+  document.getElementById('console').hidden = show;
+  if (show) $('token-input').focus();
+}
+
+async function login(token) {
+  const res = await api.login(token);
+  const who = res && typeof res === 'object' ? res : {};
+  const session = { role: who.role ?? 'operator', identity: who.identity ?? who.holder ?? who.name ?? null };
+  sessionStorage.setItem('telerobot.session', JSON.stringify(session));
+  return session;
+}
+
+let app = null;
+
+async function start(session) {
+  show_login(false);
+  if (!app) {
+    app = new Console(session);
+    window.telerobot = app; // for the browser tests and the perf script
+    await app.start();
+  }
+}
+
+async function boot() {
+  init_errors();
+  const form = document.getElementById('login-form');
+  form.addEventListener('submit', async (e) => {
+    e.preventDefault();
+    const err = $('login-error');
+    const input = $('token-input');
+    clear_error(err);
+    $('login-button').disabled = true;
+    try {
+      const session = await login(input.value.trim());
+      input.value = '';
+      await start(session);
+    } catch (ex) {
+      show_error(err, 'Log in', ex);
+    } finally {
+      $('login-button').disabled = false;
+    }
+  });
+
+  const token = take_fragment_token();
+  if (token) {
+    try { await start(await login(token)); return; } catch (ex) {
+      show_login(true);
+      show_error($('login-error'), 'Log in from the URL', ex);
+      return;
+    }
+  }
+  // No token in the URL: a session cookie from an earlier login may still be valid.
+  try {
+    await api.state();
+    let session = { role: 'operator', identity: null };
+    try { session = JSON.parse(sessionStorage.getItem('telerobot.session')) ?? session; } catch { /* keep default */ }
+    await start(session);
+  } catch (ex) {
+    show_login(true);
+    if (!(ex instanceof ApiError && ex.status === 401)) show_error($('login-error'), 'Connect', ex);
+  }
+}
+
+boot();

@@ -1,0 +1,242 @@
+// 3D view with three.js: the arm from the measured joint angles, the planned path, the trail of the
+// actual path and the waypoints. Renders on demand from the page's rAF loop, only when something changed.
+// Base frame: z up. Own small orbit control, so no module needs an import map.
+
+import * as THREE from '/vendor/three/build/three.module.js';
+import { joint_points } from './kinematics.js';
+
+const TRAIL_CAP = 6000;      // points; the trail is a ring, oldest points drop
+const TRAIL_MIN_STEP_M = 5e-4;
+
+function webgl_available() {
+  try {
+    const c = document.createElement('canvas');
+    return !!(c.getContext('webgl2') || c.getContext('webgl'));
+  } catch { return false; }
+}
+
+export class View3D {
+  constructor(el, links) {
+    this.el = el;
+    this.links = links;
+    this.dirty = true;
+    this.trail_len = 0;
+    this.trail_head = 0;
+    this.last_trail = null;
+    el.dataset.trailPoints = '0';
+    el.dataset.pathPoints = '0';
+    el.dataset.waypoints = '0';
+    el.dataset.frames = '0';
+    if (!webgl_available()) {
+      el.dataset.renderer = 'none';
+      el.innerHTML = '<p class="fallback">This browser has no WebGL: the 3D view is off. Plots and readouts still work.</p>';
+      this.ok = false;
+      return;
+    }
+    this.ok = true;
+    el.dataset.renderer = 'webgl';
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    el.appendChild(this.renderer.domElement);
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color(0xe9edf2);
+    this.camera = new THREE.PerspectiveCamera(45, 1, 0.01, 20);
+    this.camera.up.set(0, 0, 1);
+    this.orbit = { az: -0.9, el: 0.45, dist: 1.15, target: new THREE.Vector3(0.15, 0, 0.22) };
+    this.place_camera();
+
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8090a0, 2.2));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.5);
+    sun.position.set(1, -1, 2);
+    this.scene.add(sun);
+    const grid = new THREE.GridHelper(1.2, 12, 0x9aa3ad, 0xc8ced5);
+    grid.rotation.x = Math.PI / 2; // GridHelper lies in XZ; ours is the XY floor
+    this.scene.add(grid);
+    this.scene.add(new THREE.AxesHelper(0.15));
+
+    this.build_arm();
+    this.build_lines();
+    this.wp_group = new THREE.Group();
+    this.scene.add(this.wp_group);
+    this.bind_orbit();
+    new ResizeObserver(() => this.resize()).observe(el);
+    this.resize();
+  }
+
+  build_arm() {
+    const link_mat = new THREE.MeshStandardMaterial({ color: 0xf0a030, roughness: 0.6, metalness: 0.1 });
+    const joint_mat = new THREE.MeshStandardMaterial({ color: 0x394350, roughness: 0.5 });
+    const cyl = new THREE.CylinderGeometry(1, 1, 1, 20);
+    this.links_mesh = [0.035, 0.028, 0.022].map((r) => {
+      const m = new THREE.Mesh(cyl, link_mat);
+      m.userData.r = r;
+      this.scene.add(m);
+      return m;
+    });
+    const sph = new THREE.SphereGeometry(1, 20, 14);
+    this.joints_mesh = [0.045, 0.04, 0.032, 0.02].map((r) => {
+      const m = new THREE.Mesh(sph, joint_mat);
+      m.scale.setScalar(r);
+      this.scene.add(m);
+      return m;
+    });
+    const base = new THREE.Mesh(new THREE.CylinderGeometry(0.08, 0.09, 0.03, 28), joint_mat);
+    base.rotation.x = Math.PI / 2;
+    base.position.z = 0.015;
+    this.scene.add(base);
+    this.ref_marker = new THREE.Mesh(sph, new THREE.MeshBasicMaterial({ color: 0x1f5fbf, transparent: true, opacity: 0.5 }));
+    this.ref_marker.scale.setScalar(0.012);
+    this.ref_marker.visible = false;
+    this.scene.add(this.ref_marker);
+    this.tmp_a = new THREE.Vector3(); this.tmp_b = new THREE.Vector3();
+    this.up = new THREE.Vector3(0, 1, 0);
+  }
+
+  build_lines() {
+    this.path_geom = new THREE.BufferGeometry();
+    this.path_geom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3), 3));
+    this.path_geom.setDrawRange(0, 0);
+    this.path_line = new THREE.Line(this.path_geom, new THREE.LineBasicMaterial({ color: 0x1f5fbf }));
+    this.path_line.frustumCulled = false;
+    this.scene.add(this.path_line);
+    // The trail is drawn from a linear copy of the ring, rebuilt when it changes.
+    this.trail_ring = new Float32Array(TRAIL_CAP * 3);
+    this.trail_lin = new Float32Array(TRAIL_CAP * 3);
+    this.trail_geom = new THREE.BufferGeometry();
+    this.trail_attr = new THREE.BufferAttribute(this.trail_lin, 3);
+    this.trail_attr.setUsage(THREE.DynamicDrawUsage);
+    this.trail_geom.setAttribute('position', this.trail_attr);
+    this.trail_geom.setDrawRange(0, 0);
+    this.trail_line = new THREE.Line(this.trail_geom, new THREE.LineBasicMaterial({ color: 0xd0451b }));
+    this.trail_line.frustumCulled = false;
+    this.scene.add(this.trail_line);
+    this.trail_changed = false;
+  }
+
+  bind_orbit() {
+    const c = this.renderer.domElement;
+    let drag = null;
+    c.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY }; c.setPointerCapture(e.pointerId); });
+    c.addEventListener('pointermove', (e) => {
+      if (!drag) return;
+      this.orbit.az -= (e.clientX - drag.x) * 0.008;
+      this.orbit.el = Math.max(-1.4, Math.min(1.5, this.orbit.el + (e.clientY - drag.y) * 0.008));
+      drag = { x: e.clientX, y: e.clientY };
+      this.place_camera();
+    });
+    c.addEventListener('pointerup', () => { drag = null; });
+    c.addEventListener('wheel', (e) => {
+      e.preventDefault();
+      this.orbit.dist = Math.max(0.3, Math.min(5, this.orbit.dist * Math.exp(e.deltaY * 0.001)));
+      this.place_camera();
+    }, { passive: false });
+  }
+
+  reset_view() {
+    Object.assign(this.orbit, { az: -0.9, el: 0.45, dist: 1.15 });
+    this.orbit.target.set(0.15, 0, 0.22);
+    this.place_camera();
+  }
+
+  place_camera() {
+    if (!this.ok) return;
+    const o = this.orbit, ce = Math.cos(o.el);
+    this.camera.position.set(o.target.x + o.dist * ce * Math.cos(o.az), o.target.y + o.dist * ce * Math.sin(o.az), o.target.z + o.dist * Math.sin(o.el));
+    this.camera.lookAt(o.target);
+    this.dirty = true;
+  }
+
+  resize() {
+    const w = this.el.clientWidth, h = this.el.clientHeight;
+    if (!w || !h) return;
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.dirty = true;
+  }
+
+  set_links(links) { this.links = links; this.dirty = true; }
+
+  /** The arm pose from measured joint angles q, and the reference point x_ref. */
+  set_pose(q, x_ref) {
+    if (!this.ok || !q) return;
+    const p = joint_points(q, this.links);
+    for (let i = 0; i < 4; i++) this.joints_mesh[i].position.set(p[i][0], p[i][1], p[i][2]);
+    for (let i = 0; i < 3; i++) {
+      const m = this.links_mesh[i], a = this.tmp_a.set(...p[i]), b = this.tmp_b.set(...p[i + 1]);
+      const len = a.distanceTo(b);
+      m.position.copy(a).add(b).multiplyScalar(0.5);
+      m.scale.set(m.userData.r, Math.max(len, 1e-6), m.userData.r);
+      if (len > 1e-9) m.quaternion.setFromUnitVectors(this.up, b.sub(a).normalize());
+    }
+    if (x_ref) { this.ref_marker.position.set(x_ref[0], x_ref[1], x_ref[2]); this.ref_marker.visible = true; }
+    this.dirty = true;
+  }
+
+  /** Appends a measured end-effector point to the trail, skipping sub-millimetre moves. */
+  add_trail(x) {
+    if (!this.ok) return;
+    const l = this.last_trail;
+    if (l && Math.hypot(x[0] - l[0], x[1] - l[1], x[2] - l[2]) < TRAIL_MIN_STEP_M) return;
+    this.last_trail = [x[0], x[1], x[2]];
+    const h = this.trail_head * 3;
+    this.trail_ring[h] = x[0]; this.trail_ring[h + 1] = x[1]; this.trail_ring[h + 2] = x[2];
+    this.trail_head = (this.trail_head + 1) % TRAIL_CAP;
+    if (this.trail_len < TRAIL_CAP) this.trail_len++;
+    this.trail_changed = true;
+  }
+
+  clear_trail() {
+    this.trail_len = 0; this.trail_head = 0; this.last_trail = null; this.trail_changed = true;
+  }
+
+  /** Replaces the trail with a whole recorded path ([[x,y,z]...]). */
+  set_trail(points) {
+    this.clear_trail();
+    for (const p of points) this.add_trail(p);
+  }
+
+  /** The planned path, [[x,y,z]...]; empty to clear. */
+  set_path(points) {
+    if (!this.ok) return;
+    const arr = new Float32Array(Math.max(points.length, 1) * 3);
+    points.forEach((p, i) => { arr[3 * i] = p[0]; arr[3 * i + 1] = p[1]; arr[3 * i + 2] = p[2]; });
+    this.path_geom.setAttribute('position', new THREE.BufferAttribute(arr, 3));
+    this.path_geom.setDrawRange(0, points.length);
+    this.el.dataset.pathPoints = String(points.length);
+    this.dirty = true;
+  }
+
+  set_waypoints(points) {
+    if (!this.ok) return;
+    for (const c of [...this.wp_group.children]) { this.wp_group.remove(c); c.geometry.dispose(); c.material.dispose(); }
+    points.forEach((p, i) => {
+      const m = new THREE.Mesh(new THREE.SphereGeometry(0.012, 14, 10),
+        new THREE.MeshStandardMaterial({ color: i === 0 ? 0x0f5a28 : 0x1d7a3a, roughness: 0.4 }));
+      m.position.set(p[0], p[1], p[2]);
+      this.wp_group.add(m);
+    });
+    this.el.dataset.waypoints = String(points.length);
+    this.dirty = true;
+  }
+
+  /** Called once per animation frame. */
+  frame() {
+    if (!this.ok) return;
+    if (this.trail_changed) {
+      const n = this.trail_len, start = (this.trail_head - n + TRAIL_CAP) % TRAIL_CAP;
+      const first = Math.min(n, TRAIL_CAP - start);
+      this.trail_lin.set(this.trail_ring.subarray(start * 3, (start + first) * 3), 0);
+      if (first < n) this.trail_lin.set(this.trail_ring.subarray(0, (n - first) * 3), first * 3);
+      this.trail_attr.needsUpdate = true;
+      this.trail_geom.setDrawRange(0, n);
+      this.el.dataset.trailPoints = String(n);
+      this.trail_changed = false;
+      this.dirty = true;
+    }
+    if (!this.dirty) return;
+    this.renderer.render(this.scene, this.camera);
+    this.el.dataset.frames = String(Number(this.el.dataset.frames) + 1);
+    this.dirty = false;
+  }
+}
