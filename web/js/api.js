@@ -63,6 +63,7 @@ export async function get_text(path) {
 
 export const api = {
   login: (token) => request('POST', '/api/v1/login', { token }),
+  session: () => request('GET', '/api/v1/session'),
   health: () => request('GET', '/api/v1/health', undefined, { timeout_ms: 5000 }),
   robot: () => request('GET', '/api/v1/robot'),
   state: () => request('GET', '/api/v1/state', undefined, { timeout_ms: 5000 }),

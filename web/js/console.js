@@ -37,7 +37,7 @@ export class Console {
   }
 
   async start() {
-    $('role').textContent = this.role;
+    this.show_role();
     const params = new URLSearchParams(location.search);
     this.robot = await api.robot().catch((e) => { show_error($('motion-error'), 'Robot description', e); return null; });
     const n = this.robot?.joints?.length || 3;
@@ -65,6 +65,12 @@ export class Console {
       on_dropped: (k) => { this.dropped += k; $('dropped').textContent = `dropped: ${this.dropped}`; },
       on_gap: (k) => { this.gaps += k; },
       on_reply: (m) => this.jog.on_reply(m),
+      on_hello: (m) => {
+        if (m.identity) this.identity = m.identity;
+        if (m.role) this.role = m.role;
+        this.show_role();
+        if (m.lock) { this.lock = { holder: m.lock.holder ?? null, expires_in_s: m.lock.expires_in_s ?? 0 }; this.show_lock(); }
+      },
     });
     const rate = Number(params.get('rate'));
     if (rate > 0) {
@@ -154,8 +160,6 @@ export class Console {
     const res = await api.take_lock(LEASE_S);
     this.identity = res.holder ?? this.identity;
     this.lock = { holder: res.holder ?? this.identity, expires_in_s: res.expires_in_s ?? LEASE_S };
-    const s = JSON.parse(sessionStorage.getItem('telerobot.session') ?? '{}');
-    sessionStorage.setItem('telerobot.session', JSON.stringify({ ...s, role: this.role, identity: this.identity }));
     this.show_lock();
   }
 
@@ -192,6 +196,12 @@ export class Console {
     } catch {
       $('rtt').textContent = 'no answer';
     }
+  }
+
+  show_role() {
+    const el = $('role');
+    el.textContent = this.identity && this.identity !== this.role ? `${this.identity} (${this.role})` : this.role;
+    el.dataset.role = this.role;
   }
 
   set_link(s) {
@@ -231,6 +241,7 @@ export class Console {
       b.title = why ?? b.dataset.title0;
     }
     // STOP stays available to anyone who may operate: the server decides about the lock.
+    $('plan-button').disabled = observer; // planning needs the operator role too
     $('stop-button').disabled = observer;
     $('estop-button').disabled = observer;
     const resettable = this.controller === 'estop' || this.controller === 'fault';
@@ -353,6 +364,7 @@ export class Console {
     const err = $('safety-error');
     clear_error(err);
     this.jog.forget();
+    if (this.role === 'observer') { show_error(err, 'STOP', new Error(this.why_not_command())); return; }
     try {
       try { await api.stop(); } catch (e) {
         if (e.status !== 409 || this.lock.holder !== null) throw e;
@@ -368,7 +380,12 @@ export class Console {
     clear_error(err);
     this.jog.forget();
     this.estop_sent_ms = performance.now();
-    try { await api.estop(); this.set_controller('estop'); } catch (e) { show_error(err, 'E-STOP', e); }
+    if (this.role === 'observer') { show_error(err, 'E-STOP', new Error(this.why_not_command())); return; }
+    try {
+      const res = await api.estop();
+      this.estop_cycle = res?.requested_at_cycle;
+      this.set_controller('estop');
+    } catch (e) { show_error(err, 'E-STOP', e); }
     this.poll_state();
   }
 
@@ -410,7 +427,7 @@ export class Console {
     } catch (e) {
       this.show_request_error('Plan', e);
     } finally {
-      btn.disabled = false;
+      btn.disabled = this.role === 'observer';
     }
   }
 

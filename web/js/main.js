@@ -28,9 +28,7 @@ function show_login(show) {
 async function login(token) {
   const res = await api.login(token);
   const who = res && typeof res === 'object' ? res : {};
-  const session = { role: who.role ?? 'operator', identity: who.identity ?? who.holder ?? who.name ?? null };
-  sessionStorage.setItem('telerobot.session', JSON.stringify(session));
-  return session;
+  return { role: who.role ?? 'operator', identity: who.identity ?? null };
 }
 
 let app = null;
@@ -74,10 +72,8 @@ async function boot() {
   }
   // No token in the URL: a session cookie from an earlier login may still be valid.
   try {
-    await api.state();
-    let session = { role: 'operator', identity: null };
-    try { session = JSON.parse(sessionStorage.getItem('telerobot.session')) ?? session; } catch { /* keep default */ }
-    await start(session);
+    const who = await api.session();
+    await start({ role: who.role ?? 'operator', identity: who.identity ?? null });
   } catch (ex) {
     show_login(true);
     if (!(ex instanceof ApiError && ex.status === 401)) show_error($('login-error'), 'Connect', ex);

@@ -88,6 +88,7 @@ export class Stream {
         this.h.on_telemetry?.(msg);
         break;
       case 'event': this.h.on_event?.(msg); break;
+      case 'hello': this.h.on_hello?.(msg); break;
       case 'dropped': this.h.on_dropped?.(msg.count); break;
       case 'ack':
       case 'error': this.h.on_reply?.(msg); break;

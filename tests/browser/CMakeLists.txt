@@ -1,0 +1,20 @@
+# Browser tests of the operator console (issue 4): playwright-core drives Debian's Chromium (headless)
+# against the real telerobotd. Needs `npm ci` in web/ and /usr/bin/chromium (scripts/deps/apt-web.txt).
+find_program(TELEROBOT_NODE_EXE node)
+if(NOT TELEROBOT_NODE_EXE)
+  message(STATUS "node not found: the browser tests are not registered")
+  return()
+endif()
+if(NOT TARGET telerobotd)
+  message(STATUS "telerobotd is not built: the browser tests are not registered")
+  return()
+endif()
+
+add_test(NAME browser_console
+  COMMAND ${TELEROBOT_NODE_EXE} --test ${CMAKE_CURRENT_SOURCE_DIR}/console.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(browser_console PROPERTIES
+  ENVIRONMENT "TELEROBOTD=$<TARGET_FILE:telerobotd>"
+  TIMEOUT 900
+  LABELS browser
+  RUN_SERIAL TRUE)

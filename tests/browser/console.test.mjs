@@ -1,0 +1,261 @@
+// Browser tests of the operator console: Debian's Chromium (headless, playwright-core) against a real
+// telerobotd on loopback. Run: node --test tests/browser/   (needs build/bin/telerobotd and `npm ci` in web/)
+
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { readFileSync, mkdirSync } from 'node:fs';
+import path from 'node:path';
+import {
+  start_server, launch_browser, open_console, tid, repo_root,
+  OPERATOR_TOKEN, OBSERVER_TOKEN, SECOND_OPERATOR_TOKEN,
+} from './harness.mjs';
+
+let server, browser;
+const contexts = [];
+
+before(async () => {
+  server = await start_server();
+  browser = await launch_browser();
+});
+
+after(async () => {
+  for (const c of contexts) await c.close().catch(() => {});
+  await browser?.close();
+  await server?.stop();
+});
+
+async function operator(opts) {
+  const c = await open_console(browser, server, OPERATOR_TOKEN, opts);
+  contexts.push(c.context);
+  return c;
+}
+
+/** Measured end-effector position as the page shows it. */
+async function measured(page) {
+  return page.evaluate(() => [...window.telerobot.telemetry.latest.x]);
+}
+
+/** Waits until the arm has come to rest (measured point still for 300 ms). */
+async function settle(page, timeout_ms = 20000) {
+  const t0 = Date.now();
+  let prev = await measured(page);
+  let still_since = Date.now();
+  while (Date.now() - t0 < timeout_ms) {
+    await page.waitForTimeout(100);
+    const x = await measured(page);
+    const moved = Math.hypot(x[0] - prev[0], x[1] - prev[1], x[2] - prev[2]);
+    if (moved > 2e-5) still_since = Date.now();
+    prev = x;
+    const ctl = await page.locator(tid('controller-state')).textContent();
+    if (Date.now() - still_since > 300 && ctl !== 'running' && ctl !== 'stopping') return x;
+  }
+  throw new Error('the arm did not come to rest');
+}
+
+async function take_lock(page) {
+  if ((await page.locator(tid('lock-holder')).getAttribute('data-mine')) === 'true') return;
+  await page.locator(tid('lock-take')).click();
+  await page.locator(`${tid('lock-holder')}[data-mine=true]`).waitFor({ timeout: 5000 });
+}
+
+async function import_request(page, req, name = 'motion.json') {
+  await page.locator(tid('import-file')).setInputFiles({ name, mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(req)) });
+}
+
+// A short triangle in front of the home pose, reachable, about 0.13 m long.
+const SHORT_MOTION = {
+  mode: 'high',
+  waypoints: [[0.30, 0.0, 0.34], [0.30, 0.04, 0.31], [0.27, 0.0, 0.31], [0.30, 0.0, 0.34]],
+  velocity: 0.05,
+  allowance: 0.002,
+};
+
+test('the printed console URL logs in by itself and the token leaves the address bar', async () => {
+  const { page, errors } = await operator();
+  assert.ok(!page.url().includes('token'), `token still in URL: ${page.url()}`);
+  assert.equal(await page.locator(tid('role')).getAttribute('data-role'), 'operator');
+  assert.match(await page.locator(tid('rtt')).textContent({ timeout: 5000 }), /ms|–/);
+  await page.locator(`${tid('rtt')}[data-ms]`).waitFor({ timeout: 10000 });
+  assert.deepEqual(errors, []);
+});
+
+test('a wrong token is refused with the server message and the form then logs in', async () => {
+  const context = await browser.newContext({ ignoreHTTPSErrors: true });
+  contexts.push(context);
+  const page = await context.newPage();
+  await page.goto(`${server.url}/#token=wrong-token-000000000000`);
+  await page.locator(tid('login-error')).filter({ hasText: /\S/ }).waitFor({ timeout: 10000 });
+  assert.ok(!page.url().includes('token'));
+  assert.ok(await page.locator(tid('error-banner')).isVisible());
+  await page.locator(tid('token-input')).fill(OPERATOR_TOKEN);
+  await page.locator(tid('login-button')).click();
+  await page.locator(`${tid('connection-state')}[data-state=connected]`).waitFor({ timeout: 15000 });
+});
+
+test('import, plan, execute: preview, plots, 3D view, history with summary and CSV record', async () => {
+  const { page, errors } = await operator();
+  await take_lock(page);
+  await import_request(page, SHORT_MOTION);
+  assert.equal(await page.locator(`${tid('waypoints-table')} tbody tr`).count(), 4);
+  assert.equal(await page.locator(tid('wp-y-1')).inputValue(), '0.04');
+  assert.equal(await page.locator(tid('velocity-input')).inputValue(), '0.05');
+
+  await page.locator(tid('plan-button')).click();
+  await page.locator(tid('plan-info')).filter({ hasText: 'Planned' }).waitFor({ timeout: 20000 });
+  const planned_s = Number(await page.locator(tid('plan-info')).getAttribute('data-duration'));
+  assert.ok(planned_s > 0, 'planned duration shown');
+  assert.ok(Number(await page.locator(tid('view-3d')).getAttribute('data-path-points')) > 1, 'planned path in 3D');
+  assert.equal(await page.locator(tid('plot-source')).getAttribute('data-source'), 'plan');
+  assert.ok(Number(await page.locator(tid('plot-cartesian')).getAttribute('data-points')) > 1, 'planned profile plotted');
+  assert.equal(await page.locator(tid('view-3d')).getAttribute('data-waypoints'), '4');
+
+  await page.locator(tid('execute-button')).click();
+  await page.locator(tid('motion-progress-text')).filter({ hasText: /: \d+ %|: done/ }).waitFor({ timeout: 20000 });
+  await page.locator(tid('motion-progress-text')).filter({ hasText: ': done' }).waitFor({ timeout: 60000 + planned_s * 1000 });
+  assert.equal(await page.locator(tid('plot-source')).getAttribute('data-source'), 'live');
+  for (const p of ['plot-joints', 'plot-cartesian', 'plot-speed', 'plot-error']) {
+    assert.ok(Number(await page.locator(tid(p)).getAttribute('data-points')) > 50, `${p} has data`);
+  }
+  assert.ok(Number(await page.locator(tid('view-3d')).getAttribute('data-trail-points')) > 10, 'actual path trail in 3D');
+  assert.equal(await page.locator(tid('view-3d')).getAttribute('data-renderer'), 'webgl');
+
+  const row = page.locator(`${tid('motion-row')}[data-status=done]`).first();
+  await row.waitFor({ timeout: 10000 });
+  const completion = Number(await row.locator(tid('motion-completion')).textContent());
+  assert.ok(completion > 0, 'completion time in the summary');
+  const [download] = await Promise.all([page.waitForEvent('download'), row.locator(tid('motion-csv')).click()]);
+  const csv = readFileSync(await download.path(), 'utf8');
+  const lines = csv.trim().split('\n');
+  assert.match(lines[0], /^cycle,t,/);
+  assert.ok(lines.length > 100, `record has ${lines.length} lines`);
+
+  await row.locator(tid('motion-open')).click();
+  await page.locator(`${tid('plot-source')}[data-source=record]`).waitFor({ timeout: 10000 });
+
+  // The screenshot the README shows: the console right after a motion.
+  await page.locator(tid('plot-live')).click();
+  await page.evaluate(() => window.scrollTo(0, 0));
+  await page.waitForTimeout(300);
+  const out = path.join(repo_root, 'docs/screenshots');
+  mkdirSync(out, { recursive: true });
+  await page.screenshot({ path: path.join(out, 'console.png'), fullPage: true });
+  assert.deepEqual(errors, []);
+});
+
+test('jog with buttons and keyboard moves the measured position by the steps asked', async () => {
+  const { page } = await operator();
+  await take_lock(page);
+  await page.locator(tid('jog-step-input')).fill('0.01');
+  const tol = 0.0015;
+  const x0 = await settle(page);
+  await page.locator(tid('jog-x-plus')).click();
+  await page.waitForTimeout(300);
+  const x1 = await settle(page);
+  assert.ok(Math.abs(x1[0] - x0[0] - 0.01) < tol, `+x button: ${x0[0]} -> ${x1[0]}`);
+  assert.ok(Math.abs(x1[1] - x0[1]) < tol && Math.abs(x1[2] - x0[2]) < tol, 'other axes unchanged');
+
+  await page.locator('body').click({ position: { x: 5, y: 600 } }); // focus off any field
+  await page.keyboard.press('ArrowLeft'); // +y
+  await page.waitForTimeout(300);
+  const x2 = await settle(page);
+  assert.ok(Math.abs(x2[1] - x1[1] - 0.01) < tol, `ArrowLeft (+y): ${x1[1]} -> ${x2[1]}`);
+  await page.keyboard.press('PageDown'); // -z
+  await page.waitForTimeout(300);
+  const x3 = await settle(page);
+  assert.ok(Math.abs(x3[2] - x2[2] + 0.01) < tol, `PageDown (-z): ${x2[2]} -> ${x3[2]}`);
+  assert.equal(await page.locator(tid('jog-error')).textContent(), '');
+});
+
+test('E-STOP from the keyboard stops the arm within one control period and Reset brings control back', async () => {
+  const { page } = await operator();
+  await take_lock(page);
+  await settle(page);
+  await import_request(page, { ...SHORT_MOTION, velocity: 0.03 });
+  await page.locator(tid('execute-button')).click();
+  await page.locator(`${tid('controller-state')}[data-state=running]`).waitFor({ timeout: 20000 });
+  await page.waitForTimeout(700);
+  // Keep every sample from now on, to see the cycle where the estop took hold.
+  await page.evaluate(() => {
+    const tel = window.telerobot.telemetry;
+    window.__samples = [];
+    const ingest = tel.ingest.bind(tel);
+    tel.ingest = (msg) => { for (const s of msg.samples) window.__samples.push({ cycle: s.cycle, controller: s.controller, q: s.q }); ingest(msg); };
+  });
+  await page.locator(tid('velocity-input')).focus(); // Esc works even while typing in a field
+  await page.keyboard.press('Escape');
+  await page.locator(`${tid('controller-state')}[data-state=estop]`).waitFor({ timeout: 2000 });
+  await page.waitForTimeout(1500);
+  const { requested, samples } = await page.evaluate(() => ({ requested: window.telerobot.estop_cycle, samples: window.__samples }));
+  const first = samples.find((s) => s.controller === 'estop');
+  assert.ok(first, 'telemetry shows the estop');
+  if (Number.isInteger(requested)) {
+    assert.ok(first.cycle - requested <= 1, `estop requested at cycle ${requested}, in force at cycle ${first.cycle}`);
+  }
+  const late = samples.filter((s) => s.cycle > first.cycle + 1000);
+  assert.ok(late.length > 1, 'telemetry continues in estop');
+  const a = late[0].q, b = late[late.length - 1].q;
+  assert.ok(a.every((v, i) => Math.abs(v - b[i]) < 1e-3), 'the arm is at rest in estop');
+
+  await page.locator(tid('reset-button')).click();
+  await page.locator(`${tid('controller-state')}:not([data-state=estop])`).waitFor({ timeout: 5000 });
+  const x0 = await settle(page);
+  await page.locator(tid('jog-z-plus')).click();
+  await page.waitForTimeout(300);
+  const x1 = await settle(page);
+  assert.ok(Math.abs(x1[2] - x0[2] - 0.01) < 0.0015, `jog after reset: ${x0[2]} -> ${x1[2]}`);
+});
+
+test('an observer cannot command; a second operator sees who holds the lock', async () => {
+  const { page: op } = await operator();
+  await take_lock(op);
+
+  const obs = await open_console(browser, server, OBSERVER_TOKEN);
+  contexts.push(obs.context);
+  const o = obs.page;
+  assert.equal(await o.locator(tid('role')).getAttribute('data-role'), 'observer');
+  for (const id of ['execute-button', 'plan-button', 'stop-button', 'estop-button', 'reset-button', 'lock-take', 'lock-release', 'jog-x-plus', 'jog-z-minus']) {
+    assert.ok(await o.locator(tid(id)).isDisabled(), `${id} disabled for an observer`);
+  }
+  assert.match(await o.locator('[data-why]').first().textContent(), /observer/);
+  assert.match(await o.locator(tid('lock-holder')).textContent(), /operator/);
+  assert.ok(Number(await o.locator(tid('plot-joints')).getAttribute('data-points')) >= 0);
+  const before_state = await o.locator(tid('controller-state')).textContent();
+  await o.keyboard.press('Escape'); // refused by the server for an observer; the page shows why
+  await o.waitForTimeout(500);
+  assert.notEqual(await o.locator(tid('controller-state')).textContent(), 'estop');
+  assert.equal(before_state === 'estop', false);
+
+  const ctx2 = await browser.newContext({ ignoreHTTPSErrors: true });
+  contexts.push(ctx2);
+  const p2 = await ctx2.newPage();
+  await p2.goto(server.url + '/');
+  await p2.locator(tid('token-input')).fill(SECOND_OPERATOR_TOKEN);
+  await p2.locator(tid('login-button')).click();
+  await p2.locator(`${tid('connection-state')}[data-state=connected]`).waitFor({ timeout: 15000 });
+  await p2.locator(tid('lock-holder')).filter({ hasText: 'operator' }).waitFor({ timeout: 5000 });
+  assert.equal(await p2.locator(tid('lock-holder')).getAttribute('data-mine'), 'false');
+  assert.ok(await p2.locator(tid('lock-take')).isDisabled());
+  assert.ok(await p2.locator(tid('execute-button')).isDisabled());
+  assert.match(await p2.locator('[data-why]').first().textContent(), /held by operator/);
+  assert.ok(await p2.locator(tid('estop-button')).isEnabled(), 'any operator may always E-STOP');
+
+  await op.locator(tid('lock-release')).click();
+  await p2.locator(tid('lock-holder')).filter({ hasText: 'nobody' }).waitFor({ timeout: 5000 });
+  assert.ok(await p2.locator(tid('lock-take')).isEnabled());
+});
+
+test('an unreachable waypoint: the server message is shown next to Plan and in the banner', async () => {
+  const { page } = await operator();
+  const req = { mode: 'high', waypoints: [[0.30, 0.0, 0.34], [1.5, 0.0, 0.3]], velocity: 0.05, allowance: 0.002 };
+  await import_request(page, req, 'unreachable.json');
+  const expected = await page.evaluate(async (body) => {
+    const r = await fetch('/api/v1/plans', { method: 'POST', credentials: 'same-origin', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
+    return { status: r.status, body: await r.json() };
+  }, req);
+  assert.ok(expected.status >= 400, `the server refuses the plan (${expected.status})`);
+  const message = expected.body.error.message;
+  await page.locator(tid('plan-button')).click();
+  await page.locator(tid('motion-error')).filter({ hasText: message }).waitFor({ timeout: 10000 });
+  assert.ok(await page.locator(tid('error-banner')).isVisible());
+  assert.ok((await page.locator(tid('error-banner')).textContent()).includes(message));
+});
