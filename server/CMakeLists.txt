@@ -1,1 +1,44 @@
-# owned by the server work (issue 3)
+# telerobotd: the HTTPS/WSS front of the local controller (issue 3).
+find_package(OpenSSL 3 REQUIRED)
+find_package(spdlog REQUIRED)
+
+# Beast and Asio are compiled once (net_impl.cpp) instead of in every TU that includes them.
+set(TELEROBOT_NET_DEFINES BOOST_ASIO_SEPARATE_COMPILATION BOOST_BEAST_SEPARATE_COMPILATION
+  BOOST_ASIO_NO_DEPRECATED BOOST_BEAST_USE_STD_STRING_VIEW)
+
+# Until the motion core's implementation lands, telerobot::control is header-only and
+# nothing here could link: skip the targets rather than break the tree's build.
+get_target_property(_telerobot_control_type telerobot_control TYPE)
+if(_telerobot_control_type STREQUAL "INTERFACE_LIBRARY")
+  message(STATUS "telerobotd: telerobot::control has no implementation yet; server targets skipped")
+  return()
+endif()
+
+# Everything but main(): the integration tests and telerobotd share it.
+add_library(telerobot_server STATIC
+  src/net_impl.cpp
+  src/server_config.cpp
+  src/auth.cpp
+  src/operator_lock.cpp
+  src/json_body.cpp
+  src/metrics.cpp
+  src/api.cpp
+  src/api_stream.cpp
+  src/static_files.cpp
+  src/stream_hub.cpp
+  src/live_watchdog.cpp
+  src/tls.cpp
+  src/local_ca.cpp
+  src/listener.cpp
+  src/http_session.cpp
+  src/websocket_session.cpp)
+add_library(telerobot::server ALIAS telerobot_server)
+telerobot_warnings(telerobot_server)
+target_include_directories(telerobot_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_definitions(telerobot_server PUBLIC ${TELEROBOT_NET_DEFINES})
+target_link_libraries(telerobot_server
+  PUBLIC telerobot::control Boost::headers OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog Threads::Threads)
+
+add_executable(telerobotd src/main.cpp)
+telerobot_warnings(telerobotd)
+target_link_libraries(telerobotd PRIVATE telerobot::server CLI11::CLI11)

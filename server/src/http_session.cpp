@@ -1,0 +1,196 @@
+#include "http_session.hpp"
+
+#include <spdlog/spdlog.h>
+#include <boost/beast/websocket.hpp>
+
+#include "api.hpp"
+#include "json_body.hpp"
+#include "metrics.hpp"
+#include "net_fail.hpp"
+#include "websocket_session.hpp"
+
+namespace telerobot::server {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace net = boost::asio;
+
+namespace {
+std::chrono::steady_clock::duration secs(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+
+template <class Body>
+void common_headers(http::response<Body>& res, const ApiResponse& r) {
+  res.set(http::field::server, "telerobotd");
+  res.set(http::field::content_type, r.content_type);
+  res.set(http::field::strict_transport_security, "max-age=31536000");
+  res.set("X-Content-Type-Options", "nosniff");
+  res.set("X-Frame-Options", "DENY");
+  res.set("Referrer-Policy", "no-referrer");
+  res.set("Cross-Origin-Opener-Policy", "same-origin");
+  for (const auto& [k, v] : r.headers) res.insert(k, v);
+}
+}  // namespace
+
+HttpSession::HttpSession(net::ip::tcp::socket&& socket, ServerContext& ctx, std::string remote_address,
+                         bool admitted)
+    : stream_(std::move(socket), ctx.tls),
+      ctx_(ctx),
+      remote_address_(std::move(remote_address)),
+      admitted_(admitted) {
+  ++ctx_.metrics.connections_open;
+}
+
+HttpSession::~HttpSession() {
+  --ctx_.metrics.connections_open;
+  if (admitted_) ctx_.connections.release(remote_address_);
+}
+
+void HttpSession::run() {
+  net::dispatch(stream_.get_executor(), [self = shared_from_this()] {
+    beast::get_lowest_layer(self->stream_).expires_after(secs(self->ctx_.config.limits.handshake_timeout_s));
+    self->stream_.async_handshake(net::ssl::stream_base::server,
+                                  [self](beast::error_code ec) { self->on_handshake(ec); });
+  });
+}
+
+void HttpSession::on_handshake(beast::error_code ec) {
+  if (ec) return fail(ec, "tls handshake");
+  do_read();
+}
+
+void HttpSession::do_read() {
+  parser_.emplace();
+  parser_->body_limit(ctx_.config.limits.max_body_bytes);
+  parser_->header_limit(static_cast<std::uint32_t>(ctx_.config.limits.max_header_bytes));
+  // One deadline for the whole request: a client that trickles bytes cannot hold it open.
+  beast::get_lowest_layer(stream_).expires_after(secs(ctx_.config.limits.idle_timeout_s));
+  http::async_read(
+      stream_, buffer_, *parser_,
+      [self = shared_from_this()](beast::error_code ec, std::size_t n) { self->on_read(ec, n); });
+}
+
+void HttpSession::on_read(beast::error_code ec, std::size_t) {
+  if (ec == http::error::end_of_stream) return do_close();
+  if (ec == http::error::body_limit)
+    return send_error_and_close(
+        413, "body_too_large",
+        "the request body is larger than " + std::to_string(ctx_.config.limits.max_body_bytes) + " bytes");
+  if (ec == http::error::header_limit)
+    return send_error_and_close(431, "header_too_large", "the request headers are too large");
+  if (ec == beast::error::timeout) return fail(ec, "read");
+  if (ec && ec.category() == beast::error_code(http::error::bad_target).category())
+    return send_error_and_close(400, "bad_request", "the request is not valid HTTP/1.1");
+  if (ec) return fail(ec, "read");
+  if (!admitted_)
+    return send_error_and_close(429, "too_many_connections", "too many connections from this address");
+  if (beast::websocket::is_upgrade(parser_->get())) return upgrade();
+  handle_request();
+}
+
+void HttpSession::handle_request() {
+  const auto& req = parser_->get();
+  ApiRequest a;
+  a.method = std::string(req.method_string());
+  a.target = std::string(req.target());
+  a.authorization = std::string(req[http::field::authorization]);
+  a.cookie = std::string(req[http::field::cookie]);
+  a.origin = std::string(req[http::field::origin]);
+  a.remote_address = remote_address_;
+  a.body = req.body();
+  if (ctx_.shutting_down) {
+    ApiResponse r;
+    r.status = 503;
+    r.body = error_json("shutting_down", "the server is shutting down");
+    return send(std::move(r), false);
+  }
+  ApiResponse r = ctx_.api.handle(a);
+  send(std::move(r), req.keep_alive());
+}
+
+void HttpSession::upgrade() {
+  const auto& req = parser_->get();
+  std::string_view target = req.target();
+  if (auto q = target.find('?'); q != std::string_view::npos) target = target.substr(0, q);
+  if (target != "/api/v1/stream")
+    return send_error_and_close(404, "not_found", "WebSocket upgrades are served at /api/v1/stream only");
+  ApiRequest a;
+  a.method = "GET";
+  a.target = std::string(req.target());
+  a.authorization = std::string(req[http::field::authorization]);
+  a.cookie = std::string(req[http::field::cookie]);
+  a.origin = std::string(req[http::field::origin]);
+  a.remote_address = remote_address_;
+  auto verdict = ctx_.api.authorize_stream(a);
+  if (auto* err = std::get_if<ApiResponse>(&verdict)) return send(std::move(*err), false);
+  beast::get_lowest_layer(stream_).expires_never();
+  auto ws = std::make_shared<WebsocketSession>(std::move(stream_), ctx_, std::get<Principal>(verdict),
+                                               remote_address_);
+  // The connection's slot in the per-address count moves with it.
+  ws->adopt_connection_slot(admitted_);
+  admitted_ = false;
+  ws->run(parser_->release());
+}
+
+void HttpSession::send(ApiResponse&& r, bool keep_alive) {
+  const unsigned version = parser_ ? parser_->get().version() : 11;
+  const bool close = !keep_alive;
+  if (!r.file.empty()) {
+    http::file_body::value_type body;
+    beast::error_code ec;
+    body.open(r.file.c_str(), beast::file_mode::scan, ec);
+    if (ec) {
+      r.status = 404;
+      r.file.clear();
+      r.content_type = "application/json";
+      r.body = error_json("not_found", "the file cannot be read");
+    } else {
+      auto res = std::make_shared<http::response<http::file_body>>(
+          std::piecewise_construct, std::make_tuple(std::move(body)),
+          std::make_tuple(static_cast<http::status>(r.status), version));
+      common_headers(*res, r);
+      res->keep_alive(keep_alive);
+      res->prepare_payload();
+      response_ = res;
+      return http::async_write(stream_, *res,
+                               [self = shared_from_this(), close](beast::error_code e, std::size_t n) {
+                                 self->on_write(close, e, n);
+                               });
+    }
+  }
+  auto res =
+      std::make_shared<http::response<http::string_body>>(static_cast<http::status>(r.status), version);
+  common_headers(*res, r);
+  res->body() = std::move(r.body);
+  res->keep_alive(keep_alive);
+  res->prepare_payload();
+  response_ = res;
+  http::async_write(stream_, *res, [self = shared_from_this(), close](beast::error_code e, std::size_t n) {
+    self->on_write(close, e, n);
+  });
+}
+
+void HttpSession::send_error_and_close(int status, const std::string& code, const std::string& message) {
+  ApiResponse r;
+  r.status = status;
+  r.body = error_json(code, message);
+  ctx_.metrics.count_request(status);
+  send(std::move(r), false);
+}
+
+void HttpSession::on_write(bool close, beast::error_code ec, std::size_t) {
+  response_.reset();
+  if (ec) return fail(ec, "write");
+  if (close) return do_close();
+  do_read();
+}
+
+void HttpSession::do_close() {
+  beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(5));
+  stream_.async_shutdown([self = shared_from_this()](beast::error_code ec) {
+    if (ec) fail(ec, "tls shutdown");
+  });
+}
+
+}  // namespace telerobot::server

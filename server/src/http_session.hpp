@@ -1,0 +1,45 @@
+#pragma once
+// One TLS connection speaking HTTP/1.1: reads a request, answers it through Api, and hands
+// `WS /api/v1/stream` upgrades to a websocket_session.
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "server_context.hpp"
+
+namespace telerobot::server {
+
+struct ApiResponse;
+
+class HttpSession : public std::enable_shared_from_this<HttpSession> {
+ public:
+  using Stream = boost::beast::ssl_stream<boost::beast::tcp_stream>;
+  HttpSession(boost::asio::ip::tcp::socket&& socket, ServerContext& ctx, std::string remote_address,
+              bool admitted);
+  ~HttpSession();
+  void run();
+
+ private:
+  void on_handshake(boost::beast::error_code ec);
+  void do_read();
+  void on_read(boost::beast::error_code ec, std::size_t bytes);
+  void handle_request();
+  void upgrade();
+  void send(ApiResponse&& response, bool keep_alive);
+  void on_write(bool close, boost::beast::error_code ec, std::size_t bytes);
+  void send_error_and_close(int status, const std::string& code, const std::string& message);
+  void do_close();
+
+  Stream stream_;
+  ServerContext& ctx_;
+  std::string remote_address_;
+  bool admitted_;
+  boost::beast::flat_buffer buffer_;
+  std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
+  std::shared_ptr<void> response_;  // keeps the message alive during the write
+};
+
+}  // namespace telerobot::server

@@ -1,0 +1,176 @@
+// telerobotd: wires the controller, the API and the network together. Nothing else.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+#include "api.hpp"
+#include "listener.hpp"
+#include "live_watchdog.hpp"
+#include "local_ca.hpp"
+#include "metrics.hpp"
+#include "server_context.hpp"
+#include "stream_hub.hpp"
+#include "telerobot/control/controller.hpp"
+#include "telerobot/control/json_io.hpp"
+#include "tls.hpp"
+
+namespace net = boost::asio;
+using namespace telerobot;
+using namespace telerobot::server;
+
+namespace {
+
+struct Flags {
+  std::string config = "config/telerobot.json";
+  std::optional<int> port;
+  std::optional<std::string> bind, cert, key, data_dir, log_level;
+};
+
+std::string host_for_url(const std::string& address) {
+  return address.find(':') != std::string::npos ? "[" + address + "]" : address;
+}
+
+std::vector<std::string> own_origins(const std::string& bind, unsigned short port) {
+  const std::string p = ":" + std::to_string(port);
+  std::vector<std::string> o{"https://" + host_for_url(bind) + p};
+  if (bind == "127.0.0.1" || bind == "::1" || bind == "0.0.0.0" || bind == "::" || bind == "localhost") {
+    for (const char* h : {"localhost", "127.0.0.1", "[::1]"}) o.push_back(std::string("https://") + h + p);
+  }
+  return o;
+}
+
+int run(const Flags& flags) {
+  ServerConfig config = ServerConfig::load(flags.config);
+  if (flags.port) config.port = static_cast<unsigned short>(*flags.port);
+  if (flags.bind) config.bind = *flags.bind;
+  if (flags.cert) config.cert_file = std::filesystem::absolute(*flags.cert);
+  if (flags.key) config.key_file = std::filesystem::absolute(*flags.key);
+  if (flags.data_dir) config.data_dir = std::filesystem::absolute(*flags.data_dir);
+  if (flags.log_level) config.log_level = *flags.log_level;
+  spdlog::set_level(spdlog::level::from_str(config.log_level));
+  if (config.cert_file.empty() != config.key_file.empty())
+    throw Error(ErrorKind::invalid, "bad_flags", "--cert and --key go together");
+
+  const auto data_dir = config.resolve(config.data_dir);
+  std::filesystem::create_directories(data_dir);
+
+  control::ControllerOptions options;
+  options.robot = arm::RobotConfig::load(config.resolve(config.robot_config));
+  options.data_dir = data_dir;
+  options.record_retention = config.record_retention;
+  options.watchdog_stops_high_level = config.watchdog_stops_high_level;
+  options.rt_priority = config.rt_priority;
+  options.rt_cpu = config.rt_cpu;
+  const double control_rate_hz = 1.0 / options.robot.control_period_s;
+
+  std::optional<LocalCertificate> local_ca;
+  std::filesystem::path cert = config.resolve(config.cert_file), key = config.resolve(config.key_file);
+  if (cert.empty()) {
+    local_ca = ensure_local_certificate(data_dir / "tls", config.bind);
+    cert = local_ca->cert;
+    key = local_ca->key;
+  }
+  auto tls = make_server_tls_context(cert, key);
+
+  net::io_context ioc(config.io_threads);
+  Metrics metrics;
+  StreamHub hub(ioc.get_executor(), control_rate_hz, config.stream.flush_interval_s, metrics);
+  Auth auth(config.resolve(config.token_file), config.session_ttl_s, config.limits.login_failures_per_minute);
+  OperatorLock lock(config.default_lease_s, config.max_lease_s);
+  lock.on_change([&hub](const LockView& v) {
+    nlohmann::json ev{
+        {"type", "event"},
+        {"event", "lock_changed"},
+        {"motion_id", nullptr},
+        {"holder", v.holder ? nlohmann::json(*v.holder) : nlohmann::json(nullptr)},
+        {"expires_in_s", v.expires_in_s},
+        {"message", v.holder ? "the operator lock is held by " + *v.holder : "the operator lock is free"}};
+    hub.broadcast(ev.dump());
+  });
+
+  control::Controller controller(options);
+  controller.set_telemetry_sink([&hub](std::span<const control::TelemetrySample> s) { hub.on_samples(s); });
+  controller.set_event_sink([&hub](const control::Event& e) { hub.broadcast(control::to_json(e).dump()); });
+  LiveWatchdog watchdog(ioc.get_executor(), controller, hub, metrics, config.watchdog_timeout_s);
+  Api api(config, controller, auth, lock, metrics, hub, watchdog);
+  ServerContext ctx{
+      config, api, metrics, hub, watchdog, tls, ConnectionTracker(config.limits.max_connections_per_address)};
+
+  const auto endpoint = net::ip::tcp::endpoint(net::ip::make_address(config.bind), config.port);
+  auto listener = std::make_shared<Listener>(ioc, endpoint, ctx);
+  const unsigned short port = listener->local_endpoint().port();
+  api.set_own_origins(own_origins(config.bind, port));
+
+  controller.start();
+  watchdog.start([&lock] { lock.expire(); });
+  listener->run();
+
+  const std::string base = "https://" + host_for_url(config.bind) + ":" + std::to_string(port);
+  std::cout << "listening on " << base << std::endl;
+  if (auth.generated_token())
+    std::cout << "console: " << base << "/#token=" << *auth.generated_token() << std::endl;
+  else
+    std::cout << "console: " << base << "/ (log in with your operator token)" << std::endl;
+  if (local_ca) std::cout << "ca: " << local_ca->ca_cert.string() << std::endl;
+  std::fflush(stdout);
+
+  // SIGINT/SIGTERM: bring the arm to rest (records are finished by the controller), then
+  // close the streams and stop the network.
+  net::signal_set signals(ioc, SIGINT, SIGTERM);
+  net::steady_timer grace(ioc);
+  std::thread stopper;
+  signals.async_wait([&](boost::system::error_code ec, int sig) {
+    if (ec) return;
+    spdlog::info("signal {}: shutting down", sig);
+    ctx.shutting_down = true;
+    listener->stop();
+    watchdog.stop();
+    stopper = std::thread([&] {
+      controller.shutdown();
+      net::post(ioc, [&] {
+        hub.close_all();
+        grace.expires_after(std::chrono::milliseconds(300));
+        grace.async_wait([&](boost::system::error_code) { ioc.stop(); });
+      });
+    });
+  });
+
+  std::vector<std::thread> threads;
+  for (int i = 1; i < config.io_threads; ++i) threads.emplace_back([&ioc] { ioc.run(); });
+  ioc.run();
+  for (auto& t : threads) t.join();
+  if (stopper.joinable()) stopper.join();
+  controller.shutdown();
+  spdlog::info("stopped");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("telerobotd"));
+  CLI::App app{"telerobotd: the local controller's HTTPS/WSS server"};
+  Flags flags;
+  app.add_option("--config", flags.config, "server configuration file")->capture_default_str();
+  app.add_option("--port", flags.port, "TCP port (0: the OS chooses)")->check(CLI::Range(0, 65535));
+  app.add_option("--bind", flags.bind, "address to listen on (default from the config: 127.0.0.1)");
+  app.add_option("--cert", flags.cert, "TLS certificate chain (PEM); without it a local CA is made");
+  app.add_option("--key", flags.key, "TLS private key (PEM)");
+  app.add_option("--data-dir", flags.data_dir, "records and the generated certificate");
+  app.add_option("--log-level", flags.log_level, "trace, debug, info, warn, error");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return run(flags);
+  } catch (const telerobot::Error& e) {
+    spdlog::critical("{}", e.what());
+  } catch (const std::exception& e) {
+    spdlog::critical("cannot start: {}", e.what());
+  }
+  return 1;
+}

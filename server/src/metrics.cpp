@@ -1,0 +1,76 @@
+#include "metrics.hpp"
+
+#include <sstream>
+
+namespace telerobot::server {
+
+void Metrics::count_request(int status) {
+  std::lock_guard lock(mutex_);
+  ++requests_by_status_[status];
+}
+
+namespace {
+void family(std::ostringstream& o, const char* name, const char* type, const char* help) {
+  o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+}
+void quantiles(std::ostringstream& o, const char* name, const char* help, const control::Percentiles& p) {
+  family(o, name, "gauge", help);
+  o << name << "{quantile=\"0.5\"} " << p.p50 << '\n'
+    << name << "{quantile=\"0.99\"} " << p.p99 << '\n'
+    << name << "{quantile=\"0.999\"} " << p.p999 << '\n'
+    << name << "{quantile=\"1\"} " << p.max << '\n';
+}
+}  // namespace
+
+std::string Metrics::render(const control::LoopMetrics& loop) const {
+  std::ostringstream o;
+  o.precision(9);
+  family(o, "telerobot_control_period_seconds", "gauge", "Control period of the real-time loop.");
+  o << "telerobot_control_period_seconds " << loop.period_s << '\n';
+  family(o, "telerobot_control_cycles_total", "counter", "Control cycles run.");
+  o << "telerobot_control_cycles_total " << loop.cycles << '\n';
+  family(o, "telerobot_control_deadline_misses_total", "counter",
+         "Cycles that woke more than a period late.");
+  o << "telerobot_control_deadline_misses_total " << loop.deadline_misses << '\n';
+  family(o, "telerobot_control_skipped_periods_total", "counter", "Periods skipped after overruns.");
+  o << "telerobot_control_skipped_periods_total " << loop.skipped_periods << '\n';
+  family(o, "telerobot_control_underruns_total", "counter", "Tracking cycles without a ready input sample.");
+  o << "telerobot_control_underruns_total " << loop.underruns << '\n';
+  family(o, "telerobot_control_realtime_scheduling", "gauge", "1 when SCHED_FIFO and mlockall took effect.");
+  o << "telerobot_control_realtime_scheduling " << (loop.realtime_scheduling ? 1 : 0) << '\n';
+  quantiles(o, "telerobot_control_wake_latency_microseconds", "Loop wake-up latency over the recent window.",
+            loop.wake_latency_us);
+  quantiles(o, "telerobot_control_compute_microseconds", "Loop compute time over the recent window.",
+            loop.compute_us);
+
+  family(o, "telerobot_connections_open", "gauge", "Open TCP connections.");
+  o << "telerobot_connections_open " << connections_open.load() << '\n';
+  family(o, "telerobot_connections_total", "counter", "Accepted TCP connections.");
+  o << "telerobot_connections_total " << connections_total.load() << '\n';
+  family(o, "telerobot_connections_refused_total", "counter",
+         "Connections refused by the per-address limit.");
+  o << "telerobot_connections_refused_total " << connections_refused.load() << '\n';
+  family(o, "telerobot_streams_open", "gauge", "Open WebSocket streams.");
+  o << "telerobot_streams_open " << streams_open.load() << '\n';
+  family(o, "telerobot_stream_messages_sent_total", "counter", "WebSocket messages written to clients.");
+  o << "telerobot_stream_messages_sent_total " << ws_messages_sent.load() << '\n';
+  family(o, "telerobot_stream_messages_dropped_total", "counter",
+         "Telemetry messages dropped for slow clients.");
+  o << "telerobot_stream_messages_dropped_total " << ws_messages_dropped.load() << '\n';
+  family(o, "telerobot_stream_bytes_sent_total", "counter", "WebSocket payload bytes written.");
+  o << "telerobot_stream_bytes_sent_total " << ws_bytes_sent.load() << '\n';
+  family(o, "telerobot_stream_messages_received_total", "counter", "WebSocket messages received.");
+  o << "telerobot_stream_messages_received_total " << ws_messages_received.load() << '\n';
+  family(o, "telerobot_telemetry_samples_total", "counter",
+         "Telemetry samples received from the controller.");
+  o << "telerobot_telemetry_samples_total " << telemetry_samples_in.load() << '\n';
+  family(o, "telerobot_watchdog_trips_total", "counter", "Times the live-increment watchdog halted the arm.");
+  o << "telerobot_watchdog_trips_total " << watchdog_trips.load() << '\n';
+  family(o, "telerobot_http_requests_total", "counter", "HTTP requests answered, by status.");
+  std::lock_guard lock(mutex_);
+  for (const auto& [status, n] : requests_by_status_)
+    o << "telerobot_http_requests_total{status=\"" << status << "\"} " << n << '\n';
+  return o.str();
+}
+
+}  // namespace telerobot::server

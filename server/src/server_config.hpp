@@ -1,0 +1,64 @@
+#pragma once
+// telerobotd's settings (config/telerobot.json, documented in config/telerobot.md).
+// Relative paths in the file are taken from the repository root, the parent of the
+// config file's directory.
+#include <cstddef>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace telerobot::server {
+
+struct LimitsConfig {
+  std::size_t max_body_bytes = 64 * 1024;
+  std::size_t max_ws_message_bytes = 64 * 1024;
+  int max_json_depth = 32;
+  std::size_t max_header_bytes = 8 * 1024;
+  double handshake_timeout_s = 10.0;
+  double idle_timeout_s = 60.0;  // HTTP keep-alive; WebSocket: no pong within this closes
+  std::size_t max_connections_per_address = 64;
+  double commands_per_s = 20.0;  // per identity, token bucket
+  double command_burst = 40.0;
+  double increments_per_s = 500.0;
+  double increment_burst = 500.0;
+  int login_failures_per_minute = 10;  // per address; more answer 429
+};
+
+struct StreamConfig {
+  double default_rate_hz = 50.0;
+  double flush_interval_s = 0.02;  // a telemetry message at most this often per client
+  std::size_t send_buffer_limit_bytes = 256 * 1024;
+  int socket_send_buffer_bytes = 64 * 1024;  // 0 keeps the kernel's autotuning
+};
+
+struct ServerConfig {
+  std::filesystem::path config_file;
+  std::filesystem::path root;  // repository root
+  std::string bind = "127.0.0.1";
+  unsigned short port = 8443;
+  int io_threads = 2;
+  std::vector<std::string> allowed_origins;   // besides the server's own
+  std::filesystem::path cert_file, key_file;  // empty: generate a local CA in data_dir/tls
+  std::filesystem::path robot_config = "config/robot.json";
+  std::filesystem::path web_root = "web";
+  std::filesystem::path data_dir = "data";
+  std::filesystem::path token_file;  // optional
+  double session_ttl_s = 12 * 3600.0;
+  double default_lease_s = 30.0;
+  double max_lease_s = 600.0;
+  LimitsConfig limits;
+  StreamConfig stream;
+  double watchdog_timeout_s = 0.5;
+  bool watchdog_stops_high_level = false;
+  std::size_t record_retention = 200;
+  int rt_priority = 80;
+  int rt_cpu = -1;
+  std::string log_level = "info";
+
+  // Throws telerobot::Error(invalid) naming the file and the field.
+  static ServerConfig load(const std::filesystem::path& file);
+  std::filesystem::path resolve(const std::filesystem::path& p) const;
+};
+
+}  // namespace telerobot::server

@@ -1,0 +1,125 @@
+#include "stream_hub.hpp"
+
+#include <algorithm>
+#include <boost/asio/post.hpp>
+#include <cmath>
+
+#include "metrics.hpp"
+#include "telerobot/control/json_io.hpp"
+
+namespace telerobot::server {
+
+StreamHub::StreamHub(boost::asio::any_io_executor executor, double control_rate_hz, double flush_interval_s,
+                     Metrics& metrics)
+    : strand_(boost::asio::make_strand(executor)),
+      control_rate_hz_(control_rate_hz),
+      flush_interval_s_(flush_interval_s),
+      metrics_(metrics) {}
+
+unsigned StreamHub::divisor_for(double rate_hz) const {
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) rate_hz = control_rate_hz_;
+  rate_hz = std::min(rate_hz, control_rate_hz_);
+  return std::max(1u, static_cast<unsigned>(std::lround(control_rate_hz_ / rate_hz)));
+}
+
+double StreamHub::join(const std::shared_ptr<StreamClient>& client, double rate_hz) {
+  const unsigned d = divisor_for(rate_hz);
+  std::lock_guard lock(mutex_);
+  members_.push_back(Member{client, client.get(), d});
+  return control_rate_hz_ / d;
+}
+
+double StreamHub::set_rate(const StreamClient* client, double rate_hz) {
+  const unsigned d = divisor_for(rate_hz);
+  std::lock_guard lock(mutex_);
+  for (auto& m : members_)
+    if (m.key == client) m.divisor = d;
+  return control_rate_hz_ / d;
+}
+
+void StreamHub::leave(const StreamClient* client) {
+  std::lock_guard lock(mutex_);
+  std::erase_if(members_, [&](const Member& m) { return m.key == client; });
+}
+
+std::size_t StreamHub::size() const {
+  std::lock_guard lock(mutex_);
+  return members_.size();
+}
+
+void StreamHub::on_samples(std::span<const control::TelemetrySample> samples) {
+  if (samples.empty()) return;
+  metrics_.telemetry_samples_in += samples.size();
+  auto batch = std::make_shared<std::vector<control::TelemetrySample>>(samples.begin(), samples.end());
+  boost::asio::post(strand_, [this, batch] { process(*batch); });
+}
+
+void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
+  // Snapshot the members by rate class, outside of which no lock is held while sending.
+  std::map<unsigned, std::vector<std::shared_ptr<StreamClient>>> by_class;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& m : members_)
+      if (auto c = m.client.lock()) by_class[m.divisor].push_back(std::move(c));
+  }
+  std::erase_if(classes_, [&](const auto& kv) { return !by_class.contains(kv.first); });
+  if (by_class.empty()) return;
+
+  const auto flush_cycles_base =
+      std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(flush_interval_s_ * control_rate_hz_)));
+  std::vector<std::string> text(batch.size());  // each sample serialized at most once
+  for (auto& [d, clients] : by_class) {
+    RateClass& rc = classes_[d];
+    // A message per flush window; the window is a whole number of the class's samples.
+    const uint64_t flush_cycles = std::max<uint64_t>(d, (flush_cycles_base + d - 1) / d * d);
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+      const uint64_t cycle = batch[i].cycle;
+      if (cycle % d != 0) continue;
+      const uint64_t window = cycle / flush_cycles;
+      if (rc.has_pending && window != rc.window) flush(d, rc, clients);
+      if (text[i].empty()) text[i] = control::to_json(batch[i]).dump();
+      if (rc.has_pending) rc.pending += ',';
+      rc.pending += text[i];
+      rc.has_pending = true;
+      rc.window = window;
+    }
+    // Send as soon as the window's last cycle is in rather than waiting for the next batch.
+    if (rc.has_pending && (batch.back().cycle + 1) / flush_cycles != rc.window) flush(d, rc, clients);
+  }
+}
+
+void StreamHub::flush(unsigned /*divisor*/, RateClass& rc,
+                      const std::vector<std::shared_ptr<StreamClient>>& clients) {
+  auto samples = std::make_shared<std::string>();
+  samples->reserve(rc.pending.size() + 2);
+  *samples += '[';
+  *samples += rc.pending;
+  *samples += ']';
+  rc.pending.clear();
+  rc.has_pending = false;
+  std::shared_ptr<const std::string> shared = std::move(samples);
+  for (const auto& c : clients) c->send_telemetry(shared);
+}
+
+void StreamHub::broadcast(std::string message) {
+  auto shared = std::make_shared<const std::string>(std::move(message));
+  std::vector<std::shared_ptr<StreamClient>> clients;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& m : members_)
+      if (auto c = m.client.lock()) clients.push_back(std::move(c));
+  }
+  for (const auto& c : clients) c->send_message(shared);
+}
+
+void StreamHub::close_all() {
+  std::vector<std::shared_ptr<StreamClient>> clients;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& m : members_)
+      if (auto c = m.client.lock()) clients.push_back(std::move(c));
+  }
+  for (const auto& c : clients) c->close();
+}
+
+}  // namespace telerobot::server

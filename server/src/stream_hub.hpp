@@ -1,0 +1,77 @@
+#pragma once
+// The shared state of the telemetry stream: who is connected, at what rate, and the fan-out
+// of controller telemetry and events. Telemetry is serialized once per batch and rate class;
+// each client's own session adds its seq and decides what to drop (see websocket_session).
+#include <boost/asio/any_io_executor.hpp>
+#include <boost/asio/strand.hpp>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "telerobot/control/types.hpp"
+
+namespace telerobot::server {
+
+class Metrics;
+
+// What a stream connection offers the hub. Both calls may come from any thread and must
+// not block: implementations post to their own strand.
+class StreamClient {
+ public:
+  virtual ~StreamClient() = default;
+  // `samples` is a JSON array of telemetry samples; droppable when the client is slow.
+  virtual void send_telemetry(std::shared_ptr<const std::string> samples) = 0;
+  // A whole message (event, lock change); never dropped.
+  virtual void send_message(std::shared_ptr<const std::string> message) = 0;
+  // Closes the stream (server shutdown).
+  virtual void close() = 0;
+};
+
+class StreamHub {
+ public:
+  StreamHub(boost::asio::any_io_executor executor, double control_rate_hz, double flush_interval_s,
+            Metrics& metrics);
+
+  // `rate_hz` is clamped to (0, control rate]. Returns the rate in effect.
+  double join(const std::shared_ptr<StreamClient>& client, double rate_hz);
+  double set_rate(const StreamClient* client, double rate_hz);
+  void leave(const StreamClient* client);
+  std::size_t size() const;
+
+  // The controller's telemetry sink: copies and posts, never blocks on the network.
+  void on_samples(std::span<const control::TelemetrySample> samples);
+  // Sends one message to every client.
+  void broadcast(std::string message);
+  // Closes every stream (shutdown).
+  void close_all();
+
+  double control_rate_hz() const { return control_rate_hz_; }
+
+ private:
+  struct Member {
+    std::weak_ptr<StreamClient> client;
+    const StreamClient* key;
+    unsigned divisor;  // every divisor-th control cycle goes to this client
+  };
+  struct RateClass {
+    std::string pending;  // comma-joined sample objects
+    uint64_t window = 0;  // cycle / flush_cycles of what is pending
+    bool has_pending = false;
+  };
+  unsigned divisor_for(double rate_hz) const;
+  void process(const std::vector<control::TelemetrySample>& batch);
+  void flush(unsigned divisor, RateClass& rc, const std::vector<std::shared_ptr<StreamClient>>& clients);
+
+  boost::asio::strand<boost::asio::any_io_executor> strand_;
+  double control_rate_hz_;
+  double flush_interval_s_;
+  Metrics& metrics_;
+  mutable std::mutex mutex_;
+  std::vector<Member> members_;
+  std::map<unsigned, RateClass> classes_;  // touched only on strand_
+};
+
+}  // namespace telerobot::server

@@ -1,0 +1,196 @@
+#include "websocket_session.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include "api.hpp"
+#include "live_watchdog.hpp"
+#include "metrics.hpp"
+#include "net_fail.hpp"
+
+namespace telerobot::server {
+
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+
+namespace {
+constexpr std::size_t kTelemetryOverheadBytes = 48;  // {"type":"telemetry","seq":N,"samples":...}
+std::chrono::steady_clock::duration secs(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+}  // namespace
+
+void fail(beast::error_code ec, const char* what) {
+  // Benign: the peer went away without TLS close_notify, our own cancellations at shutdown,
+  // orderly WebSocket closes, EOF and resets. Anything else is worth a debug line only: a
+  // network error concerns one connection and never the server.
+  if (ec == net::ssl::error::stream_truncated || ec == net::error::operation_aborted ||
+      ec == websocket::error::closed || ec == net::error::eof || ec == net::error::connection_reset ||
+      ec == beast::error::timeout)
+    return;
+  spdlog::debug("{}: {}", what, ec.message());
+}
+
+WebsocketSession::WebsocketSession(beast::ssl_stream<beast::tcp_stream>&& stream, ServerContext& ctx,
+                                   Principal who, std::string remote_address)
+    : ws_(std::move(stream)),
+      ctx_(ctx),
+      who_(std::move(who)),
+      remote_address_(std::move(remote_address)),
+      id_(ctx.next_stream_id++) {}
+
+WebsocketSession::~WebsocketSession() {
+  finish();
+  if (owns_slot_) ctx_.connections.release(remote_address_);
+}
+
+void WebsocketSession::run(beast::http::request<beast::http::string_body> request) {
+  const auto& lim = ctx_.config.limits;
+  ws_.set_option(
+      websocket::stream_base::timeout{secs(lim.handshake_timeout_s), secs(lim.idle_timeout_s), true});
+  ws_.set_option(websocket::stream_base::decorator(
+      [](websocket::response_type& res) { res.set(beast::http::field::server, "telerobotd"); }));
+  ws_.read_message_max(lim.max_ws_message_bytes);
+  if (ctx_.config.stream.socket_send_buffer_bytes > 0) {
+    boost::system::error_code ec;
+    beast::get_lowest_layer(ws_).socket().set_option(
+        net::socket_base::send_buffer_size(ctx_.config.stream.socket_send_buffer_bytes), ec);
+  }
+  auto req = std::make_shared<beast::http::request<beast::http::string_body>>(std::move(request));
+  ws_.async_accept(*req, [self = shared_from_this(), req](beast::error_code ec) { self->on_accept(ec); });
+}
+
+void WebsocketSession::on_accept(beast::error_code ec) {
+  if (ec) return fail(ec, "websocket accept");
+  ws_.text(true);
+  const double rate = ctx_.hub.join(shared_from_this(), ctx_.config.stream.default_rate_hz);
+  joined_ = true;
+  ++ctx_.metrics.streams_open;
+  spdlog::info("stream {} opened by {} ({}) from {}", id_, who_.identity, to_string(who_.role),
+               remote_address_);
+  enqueue(Outgoing{false, std::make_shared<const std::string>(ctx_.api.hello(who_, rate))});
+  do_read();
+}
+
+void WebsocketSession::do_read() {
+  ws_.async_read(buffer_,
+                 [self = shared_from_this()](beast::error_code ec, std::size_t n) { self->on_read(ec, n); });
+}
+
+void WebsocketSession::on_read(beast::error_code ec, std::size_t) {
+  if (ec) {
+    fail(ec, "websocket read");
+    return finish();
+  }
+  ++ctx_.metrics.ws_messages_received;
+  const std::string text = beast::buffers_to_string(buffer_.data());
+  buffer_.consume(buffer_.size());
+  std::string reply = ctx_.api.handle_stream_message(who_, id_, this, text);
+  if (!reply.empty()) enqueue(Outgoing{false, std::make_shared<const std::string>(std::move(reply))});
+  do_read();
+}
+
+void WebsocketSession::send_telemetry(std::shared_ptr<const std::string> samples) {
+  net::post(ws_.get_executor(), [self = shared_from_this(), s = std::move(samples)]() mutable {
+    self->enqueue(Outgoing{true, std::move(s)});
+  });
+}
+
+void WebsocketSession::send_message(std::shared_ptr<const std::string> message) {
+  net::post(ws_.get_executor(), [self = shared_from_this(), m = std::move(message)]() mutable {
+    self->enqueue(Outgoing{false, std::move(m)});
+  });
+}
+
+void WebsocketSession::close() {
+  net::post(ws_.get_executor(), [self = shared_from_this()] {
+    if (self->finished_) return;
+    self->ws_.async_close(websocket::close_code::going_away, [self](beast::error_code ec) {
+      if (ec) fail(ec, "websocket close");
+    });
+  });
+}
+
+void WebsocketSession::enqueue(Outgoing item) {
+  if (finished_) return;
+  const std::size_t limit = ctx_.config.stream.send_buffer_limit_bytes;
+  const std::size_t size = item.text->size() + (item.telemetry ? kTelemetryOverheadBytes : 0);
+  if (item.telemetry) {
+    // The client is behind: stale telemetry goes first, the newest is kept when it fits.
+    for (auto it = queue_.begin(); queued_bytes_ + size > limit && it != queue_.end();) {
+      if (it->telemetry) {
+        queued_bytes_ -= it->text->size() + kTelemetryOverheadBytes;
+        it = queue_.erase(it);
+        ++dropped_;
+        ++ctx_.metrics.ws_messages_dropped;
+      } else {
+        ++it;
+      }
+    }
+    if (queued_bytes_ + size > limit) {
+      ++dropped_;
+      ++ctx_.metrics.ws_messages_dropped;
+      return;
+    }
+  } else if (queued_bytes_ > 8 * limit) {
+    // Not even events are read: the client is gone in all but name.
+    spdlog::info("stream {}: closing a client that stopped reading", id_);
+    beast::get_lowest_layer(ws_).cancel();
+    return finish();
+  }
+  queued_bytes_ += size;
+  queue_.push_back(std::move(item));
+  if (!writing_) do_write();
+}
+
+void WebsocketSession::do_write() {
+  if (queue_.empty() || finished_) {
+    writing_ = false;
+    return;
+  }
+  writing_ = true;
+  Outgoing& front = queue_.front();
+  if (front.telemetry && dropped_ > 0) {
+    current_ = "{\"type\":\"dropped\",\"count\":" + std::to_string(dropped_) + "}";
+    dropped_ = 0;
+  } else {
+    if (front.telemetry) {
+      current_ = "{\"type\":\"telemetry\",\"seq\":" + std::to_string(++seq_) + ",\"samples\":";
+      current_ += *front.text;
+      current_ += '}';
+      queued_bytes_ -= front.text->size() + kTelemetryOverheadBytes;
+    } else {
+      current_ = *front.text;
+      queued_bytes_ -= front.text->size();
+    }
+    queue_.pop_front();
+  }
+  ws_.async_write(net::buffer(current_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+    self->on_write(ec, n);
+  });
+}
+
+void WebsocketSession::on_write(beast::error_code ec, std::size_t bytes) {
+  if (ec) {
+    fail(ec, "websocket write");
+    writing_ = false;
+    return finish();
+  }
+  ++ctx_.metrics.ws_messages_sent;
+  ctx_.metrics.ws_bytes_sent += bytes;
+  do_write();
+}
+
+void WebsocketSession::finish() {
+  if (finished_) return;
+  finished_ = true;
+  queue_.clear();
+  queued_bytes_ = 0;
+  if (!joined_) return;
+  ctx_.hub.leave(this);
+  --ctx_.metrics.streams_open;
+  ctx_.watchdog.stream_closed(id_);
+  spdlog::info("stream {} of {} closed", id_, who_.identity);
+}
+
+}  // namespace telerobot::server

@@ -1,0 +1,64 @@
+#pragma once
+// One stream client: reads its messages, and writes telemetry and events through a
+// per-session queue with a send-buffer limit. When the client reads too slowly, queued
+// telemetry is dropped (oldest first) and the client is told with {"type":"dropped"}.
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
+#include <boost/beast/websocket.hpp>
+#include <deque>
+#include <memory>
+#include <string>
+
+#include "auth.hpp"
+#include "server_context.hpp"
+#include "stream_hub.hpp"
+
+namespace telerobot::server {
+
+class WebsocketSession : public StreamClient, public std::enable_shared_from_this<WebsocketSession> {
+ public:
+  using Stream = boost::beast::websocket::stream<boost::beast::ssl_stream<boost::beast::tcp_stream>>;
+  WebsocketSession(boost::beast::ssl_stream<boost::beast::tcp_stream>&& stream, ServerContext& ctx,
+                   Principal who, std::string remote_address);
+  ~WebsocketSession() override;
+  void adopt_connection_slot(bool owns) { owns_slot_ = owns; }
+  void run(boost::beast::http::request<boost::beast::http::string_body> request);
+
+  void send_telemetry(std::shared_ptr<const std::string> samples) override;
+  void send_message(std::shared_ptr<const std::string> message) override;
+  void close() override;
+
+ private:
+  struct Outgoing {
+    bool telemetry;
+    std::shared_ptr<const std::string> text;
+  };
+  void on_accept(boost::beast::error_code ec);
+  void do_read();
+  void on_read(boost::beast::error_code ec, std::size_t bytes);
+  void enqueue(Outgoing item);
+  void do_write();
+  void on_write(boost::beast::error_code ec, std::size_t bytes);
+  void finish();
+
+  Stream ws_;
+  ServerContext& ctx_;
+  Principal who_;
+  std::string remote_address_;
+  uint64_t id_;
+  bool owns_slot_ = false;
+  bool joined_ = false;
+  bool finished_ = false;
+  boost::beast::flat_buffer buffer_;
+
+  // Touched only on the session's strand.
+  std::deque<Outgoing> queue_;
+  std::size_t queued_bytes_ = 0;
+  bool writing_ = false;
+  std::string current_;   // the message being written
+  uint64_t seq_ = 0;      // telemetry messages written so far
+  uint64_t dropped_ = 0;  // dropped since the client was last told
+};
+
+}  // namespace telerobot::server
