@@ -514,7 +514,7 @@ export class Console {
       }
     }
     this.plots.frame(this.live);
-    this.view.frame();
+    this.view.frame(now);
   }
 
   update_progress(t) {

@@ -46,6 +46,14 @@ export class Plots {
     for (const key of ['joints', 'cartesian', 'speed', 'error']) this.panels.push(this.make(els[key], specs[key]));
     const ro = new ResizeObserver(() => this.resize());
     for (const p of this.panels) ro.observe(p.el);
+    // A panel scrolled out of sight costs nothing; it catches up when it comes back.
+    const io = new IntersectionObserver((entries) => {
+      for (const e of entries) {
+        const p = this.panels.find((x) => x.el === e.target);
+        if (p) { p.visible = e.isIntersecting; if (p.visible) this.drawn.version = -1; }
+      }
+    });
+    for (const p of this.panels) io.observe(p.el);
   }
 
   make(el, { specs, digits, floor }) {
@@ -72,7 +80,7 @@ export class Plots {
     const u = new uPlot(opts, empty, el);
     el.addEventListener('dblclick', () => this.set_paused(false));
     el.dataset.points = '0';
-    return { el, u, specs };
+    return { el, u, specs, visible: true };
   }
 
   /** Zooming one panel zooms all four to the same time span. */
@@ -117,6 +125,7 @@ export class Plots {
     const cols = ring.views(from);
     const t = cols[this.L.t];
     for (const p of this.panels) {
+      if (!p.visible) continue;
       const data = [t];
       for (const s of p.specs) data.push(cols[s.col]);
       p.u.setData(data, true);

@@ -8,11 +8,20 @@ import { joint_points } from './kinematics.js';
 const TRAIL_CAP = 6000;      // points; the trail is a ring, oldest points drop
 const TRAIL_MIN_STEP_M = 5e-4;
 
-function webgl_available() {
+const MIN_RENDER_MS = 30;    // the arm view renders at most ~33 times a second; the plots keep the display rate
+const POSE_EPS_RAD = 2e-6;   // encoder-level jitter does not cost a render
+
+/** 'none', 'software' (SwiftShader and the like) or 'gpu'. */
+function webgl_kind() {
   try {
     const c = document.createElement('canvas');
-    return !!(c.getContext('webgl2') || c.getContext('webgl'));
-  } catch { return false; }
+    const gl = c.getContext('webgl2') || c.getContext('webgl');
+    if (!gl) return 'none';
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : '';
+    gl.getExtension('WEBGL_lose_context')?.loseContext();
+    return /swiftshader|llvmpipe|software/i.test(name) ? 'software' : 'gpu';
+  } catch { return 'none'; }
 }
 
 export class View3D {
@@ -27,7 +36,8 @@ export class View3D {
     el.dataset.pathPoints = '0';
     el.dataset.waypoints = '0';
     el.dataset.frames = '0';
-    if (!webgl_available()) {
+    const kind = webgl_kind();
+    if (kind === 'none') {
       el.dataset.renderer = 'none';
       el.innerHTML = '<p class="fallback">This browser has no WebGL: the 3D view is off. Plots and readouts still work.</p>';
       this.ok = false;
@@ -35,8 +45,12 @@ export class View3D {
     }
     this.ok = true;
     el.dataset.renderer = 'webgl';
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    el.dataset.webgl = kind;
+    // Software WebGL rasterises on the CPU: no multisampling, one pixel a CSS pixel.
+    this.renderer = new THREE.WebGLRenderer({ antialias: kind === 'gpu' });
+    this.renderer.setPixelRatio(kind === 'gpu' ? Math.min(window.devicePixelRatio || 1, 2) : 1);
+    this.last_render_ms = -Infinity;
+    this.last_q = [NaN, NaN, NaN];
     el.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(0xe9edf2);
@@ -155,11 +169,15 @@ export class View3D {
     this.dirty = true;
   }
 
-  set_links(links) { this.links = links; this.dirty = true; }
+  set_links(links) { this.links = links; this.last_q = [NaN, NaN, NaN]; this.dirty = true; }
 
   /** The arm pose from measured joint angles q, and the reference point x_ref. */
   set_pose(q, x_ref) {
     if (!this.ok || !q) return;
+    let moved = false;
+    for (let i = 0; i < 3; i++) if (!(Math.abs(q[i] - this.last_q[i]) < POSE_EPS_RAD)) moved = true;
+    if (!moved) return;
+    for (let i = 0; i < 3; i++) this.last_q[i] = q[i];
     const p = joint_points(q, this.links);
     for (let i = 0; i < 4; i++) this.joints_mesh[i].position.set(p[i][0], p[i][1], p[i][2]);
     for (let i = 0; i < 3; i++) {
@@ -221,8 +239,9 @@ export class View3D {
   }
 
   /** Called once per animation frame. */
-  frame() {
+  frame(now = performance.now()) {
     if (!this.ok) return;
+    if (now - this.last_render_ms < MIN_RENDER_MS) return;
     if (this.trail_changed) {
       const n = this.trail_len, start = (this.trail_head - n + TRAIL_CAP) % TRAIL_CAP;
       const first = Math.min(n, TRAIL_CAP - start);
@@ -235,6 +254,7 @@ export class View3D {
       this.dirty = true;
     }
     if (!this.dirty) return;
+    this.last_render_ms = now;
     this.renderer.render(this.scene, this.camera);
     this.el.dataset.frames = String(Number(this.el.dataset.frames) + 1);
     this.dirty = false;
