@@ -1,0 +1,258 @@
+#include "commands.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "increments.hpp"
+#include "stream_connection.hpp"
+
+namespace telerobot::ctl {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+json read_json_file(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw CtlError("cannot open " + file);
+  try {
+    return json::parse(in);
+  } catch (const std::exception& e) {
+    throw CtlError(file + " is not valid JSON: " + e.what());
+  }
+}
+
+// Takes (or renews) the operator lock for this token's identity. Returns whether it was free
+// before, so that a command that took it can give it back.
+bool ensure_lock(HttpsClient& c) {
+  const json state = json::parse(c.request("GET", "/api/v1/state").body);
+  const bool had = state.contains("lock") && !state["lock"]["holder"].is_null();
+  c.request("POST", "/api/v1/lock", json::object().dump());
+  return !had;
+}
+
+void progress_bar(double fraction, const std::string& label) {
+  fraction = std::clamp(fraction, 0.0, 1.0);
+  const int width = 40;
+  const int filled = static_cast<int>(std::lround(fraction * width));
+  std::cerr << "\r[" << std::string(filled, '#') << std::string(width - filled, '.') << "] " << std::setw(3)
+            << static_cast<int>(std::lround(fraction * 100)) << "% " << label << "   " << std::flush;
+}
+
+Point to_point(const json& j) {
+  if (!j.is_array() || j.size() != 3) throw CtlError("a waypoint must be [x, y, z]");
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+}  // namespace
+
+int cmd_simple(HttpsClient& c, const std::string& method, const std::string& target,
+               const std::optional<std::string>& body, bool needs_lock) {
+  if (needs_lock) ensure_lock(c);
+  const auto a = c.request(method, target, body);
+  std::cout << json::parse(a.body).dump(2) << std::endl;
+  return 0;
+}
+
+int cmd_record(HttpsClient& c, const std::string& id) {
+  c.download("/api/v1/motions/" + id + "/record.csv", std::cout);
+  std::cout.flush();
+  return 0;
+}
+
+int cmd_run(HttpsClient& c, const std::string& file, bool dry_run, bool progress) {
+  const json request = read_json_file(file);
+  if (dry_run) {
+    json plan = json::parse(c.request("POST", "/api/v1/plans", request.dump()).body);
+    plan.erase("preview");
+    std::cout << plan.dump(2) << std::endl;
+    return 0;
+  }
+  const bool took_lock = ensure_lock(c);
+  const json created = json::parse(c.request("POST", "/api/v1/motions", request.dump()).body);
+  const std::string id = created.at("id").get<std::string>();
+  if (progress)
+    std::cerr << "motion " << id << " planned: " << created.value("planned_duration_s", 0.0) << " s\n";
+  json info;
+  for (;;) {
+    info = json::parse(c.request("GET", "/api/v1/motions/" + id).body);
+    const std::string status = info.value("status", "");
+    if (progress) progress_bar(info.value("progress", 0.0), status);
+    if (status != "queued" && status != "running") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  if (progress) std::cerr << '\n';
+  if (took_lock) {
+    try {
+      c.request("DELETE", "/api/v1/lock");
+    } catch (const CtlError&) {
+    }
+  }
+  json out = info.contains("summary") ? info["summary"] : info;
+  out["id"] = id;
+  std::cout << out.dump(2) << std::endl;
+  if (info.value("status", "") != "done") {
+    std::cerr << "telerobotctl: motion " << id << " ended " << info.value("status", "?") << ": "
+              << info.value("message", "") << '\n';
+    return 1;
+  }
+  return 0;
+}
+
+int cmd_watch(HttpsClient& c, double rate_hz, double duration_s, bool raw_json) {
+  boost::asio::io_context ioc;
+  StreamConnection s(ioc, c.tls(), c.url(), c.token());
+  boost::asio::steady_timer stop(ioc);
+  s.start(
+      [&](const json& m) {
+        const std::string type = m.value("type", "");
+        if (raw_json) {
+          std::cout << m.dump() << '\n';
+        } else if (type == "telemetry") {
+          for (const auto& smp : m["samples"]) {
+            std::cout << "cycle=" << smp.value("cycle", 0) << " t=" << smp.value("t", 0.0)
+                      << " controller=" << smp.value("controller", "") << " x=" << smp["x"].dump()
+                      << " q=" << smp["q"].dump() << '\n';
+          }
+        } else if (type == "event") {
+          std::cout << "event " << m.value("event", "") << ' ' << m.dump() << '\n';
+        } else {
+          std::cout << type << ' ' << m.dump() << '\n';
+        }
+        std::cout.flush();
+      },
+      [&](const std::string& why) {
+        std::cerr << "telerobotctl: " << why << '\n';
+        stop.cancel();
+      });
+  s.send({{"type", "subscribe"}, {"rate_hz", rate_hz}});
+  if (duration_s > 0) {
+    stop.expires_after(
+        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(duration_s)));
+    stop.async_wait([&](boost::system::error_code ec) {
+      if (!ec) s.close();
+    });
+  }
+  ioc.run();
+  return 0;
+}
+
+int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptions& o, bool progress) {
+  const json request = read_json_file(file);
+  std::vector<Point> waypoints;
+  for (const auto& w : request.at("waypoints")) waypoints.push_back(to_point(w));
+  const double increment = o.increment_m.value_or(request.value("increment", 0.01));
+  const double velocity = o.velocity_m_s.value_or(request.value("velocity", 0.02));
+  const std::string policy = o.policy.value_or(request.value("policy", "move_and_wait"));
+  if (policy != "move_and_wait" && policy != "blend")
+    throw CtlError("--policy must be move_and_wait or blend");
+  IncrementPlan plan;
+  try {
+    plan = cut_into_increments(waypoints, increment);
+  } catch (const std::invalid_argument& e) {
+    throw CtlError(e.what());
+  }
+
+  const json state = json::parse(c.request("GET", "/api/v1/state").body);
+  const Point here = to_point(state.at("x"));
+  uint64_t seq = state.value("last_increment_seq", uint64_t{0});
+  const bool took_lock = ensure_lock(c);
+
+  struct Item {
+    uint64_t seq;
+    Point target;
+    bool approach;
+  };
+  std::vector<Item> items;
+  if (distance(here, waypoints.front()) > 1e-4) items.push_back({++seq, waypoints.front(), true});
+  for (const auto& t : plan.targets) items.push_back({++seq, t, false});
+  const uint64_t first_seq = items.front().seq, last_seq = items.back().seq;
+
+  boost::asio::io_context ioc;
+  StreamConnection s(ioc, c.tls(), c.url(), c.token());
+  std::size_t next = 0;   // next item to send
+  uint64_t done_seq = 0;  // highest increment_done
+  std::string failure;
+  Clock::time_point legs_start{}, end{};
+  const std::size_t window = policy == "blend" ? static_cast<std::size_t>(std::max(1, o.window)) : 1;
+
+  auto in_flight = [&] {
+    const uint64_t base = std::max(done_seq, first_seq - 1);
+    const uint64_t sent_last = first_seq + next - 1;
+    return sent_last > base ? sent_last - base : 0;
+  };
+  auto pump = [&] {
+    while (next < items.size() && in_flight() < window) {
+      const Item& it = items[next++];
+      if (!it.approach && legs_start == Clock::time_point{}) legs_start = Clock::now();
+      s.send({{"type", "increment"},
+              {"seq", it.seq},
+              {"position", {it.target[0], it.target[1], it.target[2]}},
+              {"velocity", velocity},
+              {"policy", policy}});
+    }
+  };
+  s.start(
+      [&](const json& m) {
+        const std::string type = m.value("type", "");
+        if (type == "error") {
+          failure = m["error"].value("message", "the server refused an increment") + " (" +
+                    m["error"].value("code", "") + ")";
+          s.close();
+        } else if (type == "event") {
+          const std::string ev = m.value("event", "");
+          if (ev == "increment_done" && m.contains("seq") && m["seq"].is_number()) {
+            done_seq = std::max(done_seq, m["seq"].get<uint64_t>());
+            if (progress)
+              progress_bar(static_cast<double>(done_seq - first_seq + 1) / static_cast<double>(items.size()),
+                           "increment " + std::to_string(done_seq - first_seq + 1) + "/" +
+                               std::to_string(items.size()));
+            if (done_seq >= last_seq) {
+              end = Clock::now();
+              s.close();
+              return;
+            }
+            pump();
+          } else if (ev == "estop" || ev == "fault" || ev == "watchdog" || ev == "stopped") {
+            failure = "the controller reported " + ev + ": " + m.value("message", "");
+            s.close();
+          }
+        }
+      },
+      [&](const std::string& why) {
+        if (done_seq < last_seq && failure.empty()) failure = why;
+      });
+  s.send({{"type", "subscribe"}, {"rate_hz", 1}});
+  s.start_heartbeat(std::chrono::milliseconds(100));
+  pump();
+  ioc.run();
+  if (progress) std::cerr << '\n';
+  if (took_lock) {
+    try {
+      c.request("DELETE", "/api/v1/lock");
+    } catch (const CtlError&) {
+    }
+  }
+  if (!failure.empty()) throw CtlError(failure);
+
+  json out{{"mode", "low"},
+           {"policy", policy},
+           {"increment", increment},
+           {"velocity", velocity},
+           {"increments", plan.per_leg},
+           {"sent", items.size()},
+           {"first_seq", first_seq},
+           {"last_seq", last_seq},
+           {"completion_time_s", std::chrono::duration<double>(end - legs_start).count()}};
+  std::cout << out.dump(2) << std::endl;
+  return 0;
+}
+
+}  // namespace telerobot::ctl
