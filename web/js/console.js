@@ -4,7 +4,7 @@
 import { api, get_text } from './api.js';
 import { show_error, clear_error, hide_banner } from './errors.js';
 import { Stream } from './stream.js';
-import { Telemetry, static_dataset } from './telemetry.js';
+import { Telemetry } from './telemetry.js';
 import { Plots } from './plots.js';
 import { View3D } from './view3d.js';
 import { links_of, forward } from './kinematics.js';
@@ -12,6 +12,7 @@ import { WaypointEditor } from './waypoints.js';
 import { Jog } from './jog.js';
 import { History } from './history.js';
 import { bind_keys } from './keys.js';
+import { MotionPanel } from './motion.js';
 
 const $ = (id) => document.querySelector(`[data-testid="${id}"]`);
 const LEASE_S = 30;
@@ -25,15 +26,12 @@ export class Console {
     this.identity = session.identity;
     this.controller = 'unknown';
     this.lock = { holder: null, expires_in_s: 0 };
-    this.motion = null;          // {id, planned_duration_s, t0, status}
     this.rtts = [];
     this.dropped = 0;
     this.gaps = 0;
     this.readout_ms = 0;
     this.shown_version = -1;
     this.frames = 0;
-    this.started = new Map(); // motion id -> telemetry t of its motion_started event
-    this.ended = new Map();   // motion id -> 'done' | 'stopped', for events that beat the POST answer
   }
 
   async start() {
@@ -97,9 +95,10 @@ export class Console {
     this.history = new History({
       api: { ...api, get_text }, tbody: $('motion-list').querySelector('tbody'),
       on_error: (where, ctx, e) => show_error(where, ctx, e),
-      on_open: (id, csv) => this.open_record(id, csv), err_el: $('history-error'),
+      on_open: (id, csv) => this.motions.open_record(id, csv), err_el: $('history-error'),
     });
 
+    this.motions = new MotionPanel(this);
     this.bind_controls();
     bind_keys(this);
     this.update_controls();
@@ -263,31 +262,24 @@ export class Console {
     if (!s) return;
     if (s.controller) this.set_controller(s.controller);
     if (!this.plots.static || this.plots.static.label === 'plan') this.view.add_trail(s.x);
-    if (this.motion && this.motion.t0 === null && this.motion.started) this.motion.t0 = s.t;
+    const m = this.motions.motion;
+    if (m && m.t0 === null && m.started) m.t0 = s.t;
   }
 
   on_event(ev) {
     this.jog.on_event(ev);
-    const m = this.motion;
+    this.motions.on_event(ev);
     switch (ev.event) {
       case 'motion_started':
-        // The event may come before the answer to POST /motions: remember when each one started.
-        this.started.set(ev.motion_id, this.telemetry.latest?.t ?? null);
-        if (this.started.size > 20) this.started.delete(this.started.keys().next().value);
-        if (m && (ev.motion_id === m.id || !m.started)) { m.started = true; m.t0 = this.telemetry.latest?.t ?? null; }
         if (this.plots.static) this.to_live();
         break;
       case 'motion_done':
       case 'stopped':
-        if (ev.motion_id) this.ended.set(ev.motion_id, ev.event === 'motion_done' ? 'done' : 'stopped');
-        if (this.ended.size > 20) this.ended.delete(this.ended.keys().next().value);
-        if (m && (!ev.motion_id || ev.motion_id === m.id)) this.finish_motion(ev.event === 'motion_done' ? 'done' : 'stopped');
         this.history.refresh();
         break;
       case 'estop':
       case 'fault':
-        if (m) this.finish_motion(ev.event);
-        this.set_controller(ev.event === 'estop' ? 'estop' : 'fault');
+        this.set_controller(ev.event);
         if (ev.event === 'fault') show_error($('safety-error'), 'Fault', new Error(ev.message ?? 'The controller reported a fault.'));
         this.history.refresh();
         break;
@@ -299,16 +291,6 @@ export class Console {
         break;
       default: break;
     }
-  }
-
-  finish_motion(status) {
-    const m = this.motion;
-    if (!m) return;
-    m.status = status;
-    const bar = $('motion-progress');
-    if (status === 'done') bar.value = 1;
-    $('motion-progress-text').textContent = `${m.id}: ${status}`;
-    this.motion = null;
   }
 
   // ---- commands -------------------------------------------------------------------------------
@@ -327,8 +309,6 @@ export class Console {
     $('stop-button').addEventListener('click', () => this.stop());
     $('estop-button').addEventListener('click', () => this.estop());
     $('reset-button').addEventListener('click', () => this.reset());
-    $('plan-button').addEventListener('click', () => this.plan());
-    $('execute-button').addEventListener('click', () => this.execute());
     const jog_buttons = { 'jog-x-plus': [0, 1], 'jog-x-minus': [0, -1], 'jog-y-plus': [1, 1], 'jog-y-minus': [1, -1], 'jog-z-plus': [2, 1], 'jog-z-minus': [2, -1] };
     for (const [id, [axis, sign]] of Object.entries(jog_buttons)) $(id).addEventListener('click', () => this.jog_step(axis, sign));
     $('plot-pause').addEventListener('click', () => { this.plots.set_paused(!this.plots.paused); this.show_paused(); });
@@ -396,105 +376,6 @@ export class Console {
     this.poll_state();
   }
 
-  request_or_error() {
-    const err = $('motion-error');
-    clear_error(err);
-    this.editor.mark_row(-1);
-    try { return this.editor.request(); } catch (e) { show_error($('editor-error'), 'Motion request', e); return null; }
-  }
-
-  show_request_error(context, e) {
-    show_error($('motion-error'), context, e);
-    const d = e.details ?? {};
-    const i = d.index ?? d.waypoint ?? d.waypoint_index;
-    if (Number.isInteger(i)) this.editor.mark_row(i);
-  }
-
-  async plan() {
-    const req = this.request_or_error();
-    if (!req) return;
-    clear_error($('editor-error'));
-    const btn = $('plan-button');
-    btn.disabled = true;
-    try {
-      const p = await api.plan(req);
-      this.last_plan = p;
-      const info = $('plan-info');
-      info.textContent = `Planned: ${p.planned_duration_s?.toFixed?.(2) ?? '?'} s, path ${p.path_length_m?.toFixed?.(3) ?? '?'} m, ${p.samples ?? '?'} samples.`;
-      info.dataset.duration = String(p.planned_duration_s ?? '');
-      this.show_preview(p.preview);
-      hide_banner();
-    } catch (e) {
-      this.show_request_error('Plan', e);
-    } finally {
-      btn.disabled = this.role === 'observer';
-    }
-  }
-
-  show_preview(pv) {
-    if (!pv || !Array.isArray(pv.t) || !Array.isArray(pv.x)) { this.view.set_path([]); return; }
-    this.view.set_path(pv.x);
-    const n = this.telemetry.L.n;
-    const count = Math.min(pv.t.length, pv.x.length);
-    const q = Array.isArray(pv.q) && pv.q.length >= count ? pv.q : null;
-    const zeros = new Array(n).fill(NaN);
-    const ds = static_dataset(n, (i) => ({ t: pv.t[i], q: q ? q[i] : zeros, q_ref: q ? q[i] : zeros, x: pv.x[i], x_ref: pv.x[i] }), count, 'plan');
-    this.plots.set_static(ds);
-    this.show_paused();
-    const el = $('plot-source');
-    el.textContent = 'plan preview'; el.dataset.source = 'plan';
-  }
-
-  async execute() {
-    const req = this.request_or_error();
-    if (!req) return;
-    clear_error($('editor-error'));
-    const btn = $('execute-button');
-    btn.disabled = true;
-    try {
-      await this.ensure_lock();
-      const res = await api.execute(req);
-      const seen = this.started.has(res.id);
-      this.motion = { id: res.id, planned_duration_s: res.planned_duration_s ?? this.last_plan?.planned_duration_s ?? null,
-        t0: seen ? this.started.get(res.id) : null, started: seen };
-      $('motion-progress').value = 0;
-      $('motion-progress-text').textContent = `${res.id}: starting`;
-      if (this.ended.has(res.id)) this.finish_motion(this.ended.get(res.id));
-      this.jog.forget();
-      this.to_live();
-      hide_banner();
-      this.history.refresh();
-    } catch (e) {
-      this.show_request_error('Execute', e);
-    } finally {
-      btn.disabled = this.why_not_command() !== null;
-    }
-  }
-
-  open_record(id, csv) {
-    const n = this.telemetry.L.n, c = csv.cols;
-    const need = ['t', 'x', 'y', 'z'];
-    for (const k of need) if (!c[k]) throw new Error(`The record has no "${k}" column.`);
-    const col = (name, i) => c[`${name}_${i + 1}`];
-    const stride = Math.max(1, Math.ceil(csv.rows / 6000));
-    const count = Math.floor((csv.rows - 1) / stride) + 1;
-    const q = [], qr = [];
-    const ds = static_dataset(n, (k) => {
-      const i = k * stride;
-      for (let j = 0; j < n; j++) { q[j] = col('q', j)?.[i] ?? NaN; qr[j] = col('q_ref', j)?.[i] ?? q[j]; }
-      const x = [c.x[i], c.y[i], c.z[i]];
-      const xr = c.x_ref ? [c.x_ref[i], c.y_ref[i], c.z_ref[i]] : x;
-      return { t: c.t[i], q, q_ref: qr, x, x_ref: xr };
-    }, count, 'record');
-    this.plots.set_static(ds);
-    this.show_paused();
-    const el = $('plot-source');
-    el.textContent = `record ${id}`; el.dataset.source = 'record';
-    const pts = [];
-    for (let k = 0; k < count; k++) { const i = k * stride; pts.push([c.x[i], c.y[i], c.z[i]]); }
-    this.view.set_trail(pts);
-  }
-
   // ---- drawing --------------------------------------------------------------------------------
 
   frame(now) {
@@ -510,18 +391,11 @@ export class Console {
         this.readout_ms = now;
         $('pos-x').textContent = fmt_m(s.x[0]); $('pos-y').textContent = fmt_m(s.x[1]); $('pos-z').textContent = fmt_m(s.x[2]);
         for (let i = 0; i < this.joint_dd.length; i++) this.joint_dd[i].textContent = Number.isFinite(s.q[i]) ? s.q[i].toFixed(4) : '–';
-        this.update_progress(s.t);
+        this.motions.update_progress(s.t);
       }
     }
     this.plots.frame(this.live);
     this.view.frame(now);
   }
 
-  update_progress(t) {
-    const m = this.motion;
-    if (!m || m.t0 === null || !(m.planned_duration_s > 0)) return;
-    const p = Math.min(1, Math.max(0, (t - m.t0) / m.planned_duration_s));
-    $('motion-progress').value = p;
-    $('motion-progress-text').textContent = `${m.id}: ${(p * 100).toFixed(0)} %`;
-  }
 }
