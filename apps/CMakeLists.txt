@@ -1,1 +1,10 @@
-# command-line programs of the motion core
+# Command-line programs of the motion core.
+add_executable(telerobot-sim telerobot_sim.cpp)
+target_link_libraries(telerobot-sim PRIVATE telerobot::control CLI11::CLI11)
+target_compile_definitions(telerobot-sim PRIVATE TELEROBOT_DEFAULT_ROBOT="${PROJECT_SOURCE_DIR}/config/robot.json")
+telerobot_warnings(telerobot-sim)
+
+add_executable(telerobot-bench-loop bench_loop.cpp)
+target_link_libraries(telerobot-bench-loop PRIVATE telerobot::control CLI11::CLI11)
+target_compile_definitions(telerobot-bench-loop PRIVATE TELEROBOT_DEFAULT_ROBOT="${PROJECT_SOURCE_DIR}/config/robot.json")
+telerobot_warnings(telerobot-bench-loop)

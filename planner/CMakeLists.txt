@@ -1,4 +1,6 @@
-add_library(telerobot_planner INTERFACE)
+# Non-real-time planning: paths, time scaling, the high- and low-level planners.
+add_library(telerobot_planner STATIC src/path.cpp src/time_scaling.cpp src/planners.cpp src/live_planner.cpp)
 add_library(telerobot::planner ALIAS telerobot_planner)
-target_include_directories(telerobot_planner INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(telerobot_planner INTERFACE telerobot::arm)
+target_include_directories(telerobot_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(telerobot_planner PUBLIC telerobot::arm)
+telerobot_warnings(telerobot_planner)

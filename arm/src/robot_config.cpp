@@ -167,6 +167,7 @@ ServoConfig read_servo(const FieldReader& reader) {
   servo.kp_per_s = reader.joints("kp_per_s", false);
   servo.ki_per_s2 = reader.joints("ki_per_s2", false);
   servo.integral_limit_rad_s = reader.non_negative("integral_limit_rad_s");
+  servo.acceleration_feedforward_s = reader.joints("acceleration_feedforward_s", false);
   return servo;
 }
 

@@ -46,6 +46,9 @@ struct ServoConfig {
   JointArray kp_per_s{};              // position loop, proportional
   JointArray ki_per_s2{};             // position loop, integral
   double integral_limit_rad_s = 0.3;  // anti-windup bound on the integral term
+  // Acceleration feed-forward: the velocity command leads by this time times the reference
+  // acceleration, to make up for the amplifier's velocity lag.
+  JointArray acceleration_feedforward_s{};
 
   // Largest D/A code, 2^(dac_bits-1) - 1. The amplifier clamps codes to +-this, so the
   // velocity command is symmetric. @note real-time safe.

@@ -21,7 +21,8 @@ Increment increment_from_json(const json& body);
 
 json robot_to_json(const arm::RobotConfig& robot);
 json to_json(const MotionSummary& summary);
-json to_json(const MotionInfo& info);  // {"id","mode","status","message",...,"summary"?}
+json to_json(const MotionInfo& info);                // {"id","mode","status","message",...,"summary"?}
+MotionInfo motion_info_from_json(const json& body);  // what to_json(MotionInfo) wrote
 // {"planned_duration_s","path_length_m","samples","preview":{"t","x","q"}}; the preview
 // keeps at most `max_preview_points` samples (evenly spaced, ends included).
 json to_json(const PlanResult& plan, std::size_t max_preview_points = 500);

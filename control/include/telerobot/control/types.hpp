@@ -60,7 +60,7 @@ struct MotionInfo {
   double planned_duration_s = 0.0;
   double path_length_m = 0.0;
   uint64_t samples = 0;
-  double progress = 0.0;  // 0..1 of the planned samples executed
+  double progress = 0.0;                 // 0..1 of the planned samples executed
   std::optional<MotionSummary> summary;  // once it has ended
 };
 
@@ -114,7 +114,7 @@ struct LoopMetrics {
   uint64_t skipped_periods = 0;
   uint64_t underruns = 0;
   bool realtime_scheduling = false;  // SCHED_FIFO and mlockall took effect
-  Percentiles wake_latency_us;  // over the recent window
+  Percentiles wake_latency_us;       // over the recent window
   Percentiles compute_us;
 };
 

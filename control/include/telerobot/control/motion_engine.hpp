@@ -1,0 +1,106 @@
+#pragma once
+// The non-real-time side of the local controller (the paper's NRT and L processes): it
+// plans, streams samples into FIFO_INPUT with start commands, reads FIFO_OUTPUT into the
+// records, the summaries and the telemetry, and tracks every motion to its end.
+// Single-threaded: the owner serialises all calls (the wall-clock Controller with a mutex,
+// lockstep runs by construction). pump() is the only place data crosses the boundary.
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "telerobot/arm/kinematics.hpp"
+#include "telerobot/control/record.hpp"
+#include "telerobot/control/simulated_operator.hpp"
+#include "telerobot/control/summary.hpp"
+#include "telerobot/control/types.hpp"
+#include "telerobot/planner/live_planner.hpp"
+#include "telerobot/rt/fifo.hpp"
+
+namespace telerobot::control {
+
+struct EngineOptions {
+  std::filesystem::path records_dir = "data/records";
+  std::size_t record_retention = 200;
+  bool watchdog_stops_high_level = false;
+  double operator_rtt_s = 0.0;           // round trip of the built-in low-level operator
+  std::size_t live_horizon_cycles = 60;  // live samples committed ahead of the loop
+  double live_idle_close_s = 2.0;        // a live session ends after this long at rest
+  double settle_tolerance_m = 5e-5;      // motion complete once within this of its end
+  double settle_timeout_s = 0.5;
+};
+
+struct PumpOutput {
+  std::vector<TelemetrySample> telemetry;
+  std::vector<Event> events;
+};
+
+class MotionEngine {
+ public:
+  MotionEngine(const arm::RobotConfig& robot, rt::LoopFifos& fifos, EngineOptions options,
+               const JointArray& initial_q);
+  ~MotionEngine();
+
+  const arm::Kinematics& kinematics() const noexcept { return kinematics_; }
+  // Where a new motion starts: the loop's hold setpoint.
+  JointArray hold_position() const noexcept { return last_.q_ref; }
+
+  // Plans from `from` without changing anything. Thread safe (const, no shared state).
+  PlanResult plan(const planner::MotionRequest& request, const JointArray& from) const;
+  // Starts a motion planned by plan() from hold_position(). Throws Error(conflict).
+  MotionInfo start_motion(const planner::MotionRequest& request, PlanResult plan);
+  IncrementAck submit_increment(const Increment& increment);
+  void halt_live(const std::string& reason);
+  void stop(const std::string& reason = "stop requested");
+  void estop();
+  // The estop line was raised by someone else (the Controller does it without the lock).
+  void note_estop();
+  void reset();
+  // Brings everything to an end (shutdown): stops motions and closes their records.
+  void finish_all(const std::string& reason);
+
+  void pump(PumpOutput& out);
+
+  StateSnapshot state() const;
+  bool busy() const noexcept { return active_ != nullptr; }
+  std::vector<MotionInfo> motions() const;
+  std::optional<MotionInfo> motion(const std::string& id) const;
+  std::optional<std::filesystem::path> record_path(const std::string& id) const;
+  uint64_t underruns() const noexcept { return underruns_; }
+
+ private:
+  struct Active;
+  void require_can_start() const;
+  Active& open_motion(planner::Mode mode, planner::Policy policy, PlanResult plan);
+  void feed(Active& motion, PumpOutput& out);
+  void observe(const rt::Measurement& m, PumpOutput& out);
+  void track(Active& motion, const rt::Measurement& m, const Vec3& x_ref, const Vec3& x, PumpOutput& out);
+  void close_motion(MotionStatus status, const std::string& message, PumpOutput& out);
+  void deliver_increments(Active& motion, PumpOutput& out);
+  void accept_increment(Active& motion, const Increment& increment);
+  ControllerState controller_state(const rt::Measurement& m) const noexcept;
+  void load_history();
+  void save_info(const MotionInfo& info) const;
+  void apply_retention();
+  void push_command(const rt::Command& command);
+
+  arm::RobotConfig robot_;
+  arm::Kinematics kinematics_;
+  rt::LoopFifos& fifos_;
+  EngineOptions options_;
+  planner::JointLimits limits_;
+  rt::Measurement last_{};
+  bool have_measurement_ = false;
+  uint32_t next_tag_ = 1;
+  uint64_t next_id_ = 1;
+  std::unique_ptr<Active> active_;
+  std::deque<MotionInfo> history_;  // oldest first
+  std::vector<Event> pending_events_;
+  uint64_t underruns_ = 0;
+  bool stop_pending_ = false;
+};
+
+}  // namespace telerobot::control

@@ -1,0 +1,45 @@
+#pragma once
+// Computes the motion summary (API.md) from the cycles of a motion.
+#include <vector>
+
+#include "telerobot/control/types.hpp"
+#include "telerobot/planner/time_scaling.hpp"
+
+namespace telerobot::control {
+
+class SummaryAccumulator {
+ public:
+  // Keeps at most this many cycles (20 minutes at 1 kHz); later cycles count only in the
+  // joint ratios and deadline misses.
+  static constexpr std::size_t kMaxCycles = 1'200'000;
+
+  SummaryAccumulator(double period_s, planner::JointLimits limits);
+
+  // One control cycle of the motion proper (not the approach).
+  void add(const Vec3& x_ref, const Vec3& x, const JointArray& q_ref, bool deadline_miss);
+
+  // `waypoints` are the sharp corners and leg ends; `corner_deviation` is the planner's.
+  MotionSummary finish(planner::Mode mode, MotionStatus status, double planned_duration_s,
+                       double path_length_m, const std::vector<Vec3>& waypoints,
+                       const std::vector<double>& corner_deviation, const std::vector<int>& increments) const;
+
+  std::size_t cycles() const noexcept { return cycles_; }
+  // Forget the cycles after the first n (the arm resting after the motion ended).
+  void truncate(std::size_t n);
+
+ private:
+  double period_s_;
+  planner::JointLimits limits_;
+  std::vector<Vec3> x_ref_, x_;
+  std::size_t cycles_ = 0;
+  uint64_t deadline_misses_ = 0;
+  JointArray q1_{}, q2_{};  // previous two q_ref
+  double peak_velocity_ratio_ = 0.0;
+  double peak_acceleration_ratio_ = 0.0;
+};
+
+// Speed from positions over a centred window of this many cycles: the encoder quantum
+// (about 2 µm at the tool) would otherwise read as mm/s of noise.
+inline constexpr std::size_t kSpeedWindowCycles = 20;
+
+}  // namespace telerobot::control

@@ -1,0 +1,110 @@
+#include "telerobot/control/summary.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace telerobot::control {
+namespace {
+
+double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).norm();
+}
+
+}  // namespace
+
+SummaryAccumulator::SummaryAccumulator(double period_s, planner::JointLimits limits)
+    : period_s_(period_s), limits_(limits) {}
+
+void SummaryAccumulator::add(const Vec3& x_ref, const Vec3& x, const JointArray& q_ref, bool deadline_miss) {
+  if (cycles_ < kMaxCycles) {
+    x_ref_.push_back(x_ref);
+    x_.push_back(x);
+  }
+  if (deadline_miss) ++deadline_misses_;
+  if (cycles_ >= 1) {
+    for (std::size_t i = 0; i < 3; ++i) {
+      const double v = std::abs(q_ref[i] - q1_[i]) / period_s_;
+      peak_velocity_ratio_ = std::max(peak_velocity_ratio_, v / limits_.max_velocity[i]);
+      if (cycles_ >= 2) {
+        const double a = std::abs(q_ref[i] - 2.0 * q1_[i] + q2_[i]) / (period_s_ * period_s_);
+        peak_acceleration_ratio_ = std::max(peak_acceleration_ratio_, a / limits_.max_acceleration[i]);
+      }
+    }
+  }
+  q2_ = q1_;
+  q1_ = q_ref;
+  ++cycles_;
+}
+
+void SummaryAccumulator::truncate(std::size_t n) {
+  if (n >= cycles_) return;
+  cycles_ = n;
+  if (x_.size() > n) {
+    x_.resize(n);
+    x_ref_.resize(n);
+  }
+}
+
+MotionSummary SummaryAccumulator::finish(planner::Mode mode, MotionStatus status, double planned_duration_s,
+                                         double path_length_m, const std::vector<Vec3>& waypoints,
+                                         const std::vector<double>& corner_deviation,
+                                         const std::vector<int>& increments) const {
+  MotionSummary s;
+  s.mode = mode;
+  s.status = status;
+  s.planned_duration_s = planned_duration_s;
+  s.path_length_m = path_length_m;
+  s.samples = cycles_;
+  s.completion_time_s = static_cast<double>(cycles_) * period_s_;
+  s.deadline_misses = deadline_misses_;
+  s.peak_joint_velocity_ratio = peak_velocity_ratio_;
+  s.peak_joint_acceleration_ratio = peak_acceleration_ratio_;
+  s.increments = increments;
+  for (double d : corner_deviation) s.max_corner_deviation_m = std::max(s.max_corner_deviation_m, d);
+
+  const std::size_t n = x_.size();
+  double sum2 = 0.0;
+  constexpr std::ptrdiff_t kWindow = 400;  // cycles searched either side for the contour error
+  for (std::size_t k = 0; k < n; ++k) {
+    const double e = (x_[k] - x_ref_[k]).norm();
+    s.max_tracking_error_m = std::max(s.max_tracking_error_m, e);
+    sum2 += e * e;
+    double contour = e;
+    const auto lo =
+        static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, static_cast<std::ptrdiff_t>(k) - kWindow));
+    const std::size_t hi = std::min(n - 1, k + static_cast<std::size_t>(kWindow));
+    for (std::size_t j = lo; j < hi; ++j)
+      contour = std::min(contour, distance_to_segment(x_[k], x_ref_[j], x_ref_[j + 1]));
+    s.max_contour_error_m = std::max(s.max_contour_error_m, contour);
+  }
+  s.rms_tracking_error_m = n > 0 ? std::sqrt(sum2 / static_cast<double>(n)) : 0.0;
+
+  const std::size_t w = kSpeedWindowCycles, half = w / 2;
+  for (std::size_t k = half; k + half < n; ++k) {
+    const double v = (x_[k + half] - x_[k - half]).norm() / (static_cast<double>(w) * period_s_);
+    s.peak_speed_m_s = std::max(s.peak_speed_m_s, v);
+  }
+
+  // Rests of the reference inside the motion, away from the waypoints: the move-and-wait stops.
+  bool resting = false;
+  std::size_t rest_start = 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    const bool still = (x_ref_[k] - x_ref_[k - 1]).norm() < 1e-9;
+    if (still && !resting) {
+      resting = true;
+      rest_start = k;
+    } else if (!still && resting) {
+      resting = false;
+      s.wait_time_s += static_cast<double>(k - rest_start) * period_s_;
+      bool at_waypoint = false;
+      for (const Vec3& wp : waypoints) at_waypoint = at_waypoint || (x_ref_[k - 1] - wp).norm() < 1e-6;
+      if (!at_waypoint) ++s.stops;
+    }
+  }
+  return s;
+}
+
+}  // namespace telerobot::control

@@ -1,0 +1,40 @@
+#pragma once
+// The two supervisory planners of the paper and the moves around them.
+#include <vector>
+
+#include "telerobot/planner/motion_request.hpp"
+#include "telerobot/planner/path.hpp"
+#include "telerobot/planner/time_scaling.hpp"
+#include "telerobot/planner/trajectory.hpp"
+
+namespace telerobot::planner {
+
+JointLimits robot_limits(const arm::RobotConfig& config);
+// The robot's limits, tightened by the request's optional joint acceleration limit.
+JointLimits request_limits(const arm::RobotConfig& config, const MotionRequest& request);
+
+// High-level supervisory control (NRT3): the whole trajectory through the waypoints, with
+// rounded corners, sampled at the control period. Every sample is checked against the
+// joint limits. Throws Error: invalid (fewer than two waypoints, repeated waypoints),
+// unprocessable "unreachable_waypoint" / "limits_violated" naming the waypoint or leg.
+Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionRequest& request);
+
+// A joint-space move from rest to rest at `fraction` of the joint limits, every joint
+// arriving together (used for the approach to the first waypoint).
+Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& from, const JointArray& to,
+                           double fraction = 0.5);
+
+// The paper's incremental position generator (C2): each leg is cut into
+// n = floor(length / increment) equal increments (at least one), which reproduces the
+// paper's 14, 17 and 15 increments of 1 cm for its 0.476 m path.
+struct Increments {
+  std::vector<Vec3> points;  // the end of every increment, in order
+  std::vector<int> per_leg;  // count per leg
+};
+Increments split_into_increments(const std::vector<Vec3>& waypoints, double increment_m);
+
+// Checks every waypoint (reachable, inside the joint ranges, away from singularities);
+// throws Error(unprocessable, "unreachable_waypoint") naming the first bad one.
+void check_waypoints(const arm::Kinematics& kinematics, const std::vector<Vec3>& waypoints);
+
+}  // namespace telerobot::planner

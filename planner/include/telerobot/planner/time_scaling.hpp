@@ -1,0 +1,81 @@
+#pragma once
+// Time-optimal speed along a path under joint velocity and acceleration limits and the
+// assigned end-effector speed (the paper's planner [8] in spirit): on a fine grid of arc
+// length, the joint accelerations q'(s) s_ddot + q''(s) s_dot^2 stay within their limits,
+// so straight lines accelerate at the highest rate the most loaded joint allows, and each
+// corner is passed at the highest tangential speed its curvature allows.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "telerobot/planner/path.hpp"
+#include "telerobot/planner/trajectory.hpp"
+
+namespace telerobot::planner {
+
+struct JointLimits {
+  JointArray max_velocity{};      // rad/s
+  JointArray max_acceleration{};  // rad/s^2
+};
+
+// Speed profile over the grid; s_dot^2 is piecewise linear in s between grid points
+// (constant path acceleration on each interval).
+class TimedPath {
+ public:
+  double duration_s() const noexcept { return t_.empty() ? 0.0 : t_.back(); }
+  double length() const noexcept { return s_.empty() ? 0.0 : s_.back(); }
+  // Arc length and speed at time t (clamped to the ends); `hint` speeds up forward scans.
+  void state_at(double t, double& s, double& s_dot, std::size_t& hint) const noexcept;
+  // First time the path reaches arc length s.
+  double time_at(double s) const noexcept;
+  double peak_speed() const noexcept;
+
+ private:
+  friend class TimeScaler;
+  std::vector<double> s_, x_, t_;  // x = s_dot^2
+};
+
+class TimeScaler {
+ public:
+  // Limits are planned at `safety` times their value so that the sampled trajectory keeps
+  // a margin against the real limits.
+  TimeScaler(const arm::Kinematics& kinematics, const JointLimits& limits, double safety = 0.97);
+
+  // When set, a straight line whose assigned speed would need a joint above its velocity
+  // limit is refused (Error "limits_violated") instead of being slowed down.
+  void set_refuse_slow_lines(bool refuse) noexcept { refuse_slow_lines_ = refuse; }
+
+  // Names a leg in error messages ("the leg from waypoint 2 to waypoint 3").
+  using LegNamer = std::function<std::string(int leg)>;
+
+  // Starts at `start_speed` (m/s) and ends at rest. Throws Error(unprocessable,
+  // "unreachable_waypoint") when the path leaves the workspace or comes near a singularity.
+  TimedPath scale(const Path& path, double start_speed, const LegNamer& name_leg,
+                  double max_grid_step_m = 1e-4) const;
+
+  // Samples the timed path every `period_s` from `t0` (inclusive) while t <= duration,
+  // always ending with the final point. Appends to `out` (q, x; qd filled by finish()).
+  void sample(const Path& path, const TimedPath& timed, double period_s, double t0, Trajectory& out) const;
+
+ private:
+  const arm::Kinematics& kinematics_;
+  JointLimits limits_;
+  double safety_;
+  bool refuse_slow_lines_ = false;
+};
+
+// Fills qd = (q[k+1]-q[k])/period (zero at the end).
+void finish(Trajectory& trajectory);
+
+struct LimitReport {
+  double peak_velocity_ratio = 0.0;
+  double peak_acceleration_ratio = 0.0;
+  int velocity_joint = -1;  // worst joint
+  int acceleration_joint = -1;
+  std::size_t velocity_sample = 0;
+  std::size_t acceleration_sample = 0;
+};
+// Peak |qd|/limit and |qdd|/limit over the samples (finite differences at the period).
+LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits);
+
+}  // namespace telerobot::planner

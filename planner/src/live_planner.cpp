@@ -1,0 +1,113 @@
+#include "telerobot/planner/live_planner.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include "telerobot/error.hpp"
+
+namespace telerobot::planner {
+
+LivePlanner::LivePlanner(const arm::Kinematics& kinematics, const JointLimits& limits, double period_s)
+    : kinematics_(kinematics), scaler_(kinematics, limits, 0.95), period_s_(period_s) {}
+
+void LivePlanner::reset(const JointArray& q) {
+  targets_.clear();
+  reached_.clear();
+  path_ = Path{};
+  timed_ = TimedPath{};
+  t_ = 0.0;
+  moving_ = false;
+  dirty_ = false;
+  q_ = q;
+  p_ = kinematics_.forward(q);
+  speed_ = 0.0;
+}
+
+void LivePlanner::add(uint64_t seq, const Vec3& target, double velocity_m_s, bool stop_at_target) {
+  const Vec3 from = targets_.empty() ? p_ : targets_.back().point;
+  const double length = (target - from).norm();
+  const auto steps = static_cast<int>(std::ceil(length / 0.001)) + 1;
+  JointArray q{};
+  for (int k = 0; k <= steps; ++k) {
+    const Vec3 p = from + (target - from) * (static_cast<double>(k) / steps);
+    if (kinematics_.inverse_fast(p, q) != arm::IkStatus::ok) {
+      const arm::IkResult why = kinematics_.inverse(p);
+      throw Error(
+          ErrorKind::unprocessable, "unreachable_waypoint",
+          "increment " + std::to_string(seq) + ": the move to it passes a point where " + why.message);
+    }
+  }
+  targets_.push_back({seq, target, velocity_m_s, stop_at_target});
+  dirty_ = true;
+}
+
+void LivePlanner::replan() {
+  dirty_ = false;
+  std::vector<Vec3> points;
+  std::vector<double> speeds;
+  std::vector<bool> stops;
+  for (const Target& t : targets_) {
+    points.push_back(t.point);
+    speeds.push_back(t.velocity);
+    stops.push_back(t.stop);
+  }
+  path_ = make_polyline(p_, points, speeds, stops);
+  t_ = 0.0;
+  hint_ = 0;
+  if (path_.empty()) {
+    // Every target is where the arm already is.
+    for (const Target& t : targets_) reached_.push_back({t.seq, committed_ == 0 ? 0 : committed_ - 1});
+    targets_.clear();
+    moving_ = false;
+    return;
+  }
+  timed_ = scaler_.scale(path_, speed_, [&](int leg) {
+    return "increment " + std::to_string(targets_[static_cast<std::size_t>(leg)].seq);
+  });
+  // When each target is reached on this plan: at the end of the pieces of its leg.
+  double s_end = 0.0;
+  std::size_t piece = 0;
+  const auto& pieces = path_.pieces();
+  for (std::size_t i = 0; i < targets_.size(); ++i) {
+    while (piece < pieces.size() && pieces[piece].leg <= static_cast<int>(i)) {
+      s_end = pieces[piece].s0 + pieces[piece].length;
+      ++piece;
+    }
+    targets_[i].reach_time = i + 1 == targets_.size() ? timed_.duration_s() : timed_.time_at(s_end - 1e-12);
+  }
+  moving_ = true;
+}
+
+std::size_t LivePlanner::commit(std::size_t count, std::vector<LiveSample>& out) {
+  if (dirty_) replan();
+  std::size_t made = 0;
+  while (made < count && moving_) {
+    const double t = t_ + period_s_;
+    double s = 0.0, s_dot = 0.0;
+    const bool last = t >= timed_.duration_s();
+    timed_.state_at(t, s, s_dot, hint_);
+    const PathPoint pp = path_.at(last ? path_.length() : s);
+    kinematics_.inverse_fast(pp.p, q_);
+    p_ = pp.p;
+    speed_ = last ? 0.0 : s_dot;
+    t_ = t;
+    out.push_back({q_, p_});
+    ++made;
+    while (!targets_.empty() && (targets_.front().reach_time <= t + 1e-12 || last)) {
+      reached_.push_back({targets_.front().seq, committed_});
+      targets_.pop_front();
+    }
+    ++committed_;
+    if (last) moving_ = false;
+  }
+  return made;
+}
+
+std::vector<ReachedIncrement> LivePlanner::take_reached() {
+  std::vector<ReachedIncrement> out;
+  out.swap(reached_);
+  return out;
+}
+
+}  // namespace telerobot::planner

@@ -1,0 +1,142 @@
+#include "telerobot/planner/planners.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include "telerobot/error.hpp"
+
+namespace telerobot::planner {
+namespace {
+
+std::string leg_name(int leg) {
+  return "the leg from waypoint " + std::to_string(leg + 1) + " to waypoint " + std::to_string(leg + 2);
+}
+
+}  // namespace
+
+const char* to_string(Mode mode) noexcept {
+  return mode == Mode::high ? "high" : "low";
+}
+const char* to_string(Policy policy) noexcept {
+  return policy == Policy::blend ? "blend" : "move_and_wait";
+}
+
+JointLimits robot_limits(const arm::RobotConfig& config) {
+  return {config.max_velocity(), config.max_acceleration()};
+}
+
+JointLimits request_limits(const arm::RobotConfig& config, const MotionRequest& request) {
+  JointLimits limits = robot_limits(config);
+  if (request.joint_acceleration_limit) {
+    for (std::size_t i = 0; i < 3; ++i) {
+      limits.max_acceleration[i] =
+          std::min(limits.max_acceleration[i], (*request.joint_acceleration_limit)[i]);
+    }
+  }
+  return limits;
+}
+
+void check_waypoints(const arm::Kinematics& kinematics, const std::vector<Vec3>& waypoints) {
+  for (std::size_t i = 0; i < waypoints.size(); ++i) {
+    const arm::IkResult ik = kinematics.inverse(waypoints[i]);
+    if (ik.status != arm::IkStatus::ok) {
+      throw Error(ErrorKind::unprocessable, "unreachable_waypoint",
+                  "waypoint " + std::to_string(i + 1) + ": " + ik.message);
+    }
+  }
+}
+
+Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionRequest& request) {
+  if (request.waypoints.size() < 2) {
+    throw Error(ErrorKind::invalid, "invalid_request", "a motion needs at least two waypoints");
+  }
+  for (std::size_t i = 1; i < request.waypoints.size(); ++i) {
+    if ((request.waypoints[i] - request.waypoints[i - 1]).norm() < 1e-6) {
+      throw Error(ErrorKind::invalid, "invalid_request",
+                  "waypoints " + std::to_string(i) + " and " + std::to_string(i + 1) + " are the same point");
+    }
+  }
+  check_waypoints(kinematics, request.waypoints);
+  const JointLimits limits = request_limits(kinematics.config(), request);
+  const RoundedPath rounded = make_rounded_path(request.waypoints, request.allowance_m, request.velocity_m_s);
+
+  // Plan with a margin; should the sampled trajectory still touch a limit, plan again with a
+  // wider one rather than hand the loop a trajectory it cannot follow.
+  for (double safety : {0.97, 0.9, 0.8}) {
+    TimeScaler scaler(kinematics, limits, safety);
+    scaler.set_refuse_slow_lines(true);
+    const TimedPath timed = scaler.scale(rounded.path, 0.0, leg_name);
+    Trajectory trajectory;
+    scaler.sample(rounded.path, timed, kinematics.config().control_period_s, 0.0, trajectory);
+    finish(trajectory);
+    const LimitReport report = check_limits(trajectory, limits);
+    if (report.peak_velocity_ratio <= 1.0 && report.peak_acceleration_ratio <= 1.0) {
+      trajectory.path_length_m = rounded.path.length();
+      trajectory.corners = rounded.corners;
+      trajectory.corner_deviation_m.clear();
+      for (const Vec3& corner : rounded.corners) {
+        double best = 1e9;
+        for (const Vec3& x : trajectory.x) best = std::min(best, (x - corner).norm());
+        trajectory.corner_deviation_m.push_back(best);
+      }
+      return trajectory;
+    }
+  }
+  throw Error(ErrorKind::unprocessable, "limits_violated",
+              "no trajectory within the joint limits was found for these waypoints; lower the velocity");
+}
+
+Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& from, const JointArray& to,
+                           double fraction) {
+  const arm::RobotConfig& config = kinematics.config();
+  const double period = config.control_period_s;
+  // Trapezoid in a normalised coordinate sigma (0..1) with a third of the time accelerating:
+  // peak sigma_dot = 1.5/T, peak sigma_ddot = 4.5/T^2.
+  double duration = 0.0;
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double d = std::abs(to[i] - from[i]);
+    const double v = config.joints[i].max_velocity * fraction;
+    const double a = config.joints[i].max_acceleration * fraction;
+    duration = std::max({duration, 1.5 * d / v, std::sqrt(4.5 * d / a)});
+  }
+  Trajectory trajectory;
+  trajectory.period_s = period;
+  const auto steps = static_cast<std::size_t>(std::ceil(duration / period));
+  const double T = static_cast<double>(steps) * period;
+  const double ta = T / 3.0, vpeak = 1.5 / T, acc = vpeak / ta;
+  for (std::size_t k = 0; k <= steps; ++k) {
+    const double t = static_cast<double>(k) * period;
+    double sigma;
+    if (steps == 0) {
+      sigma = 1.0;
+    } else if (t < ta) {
+      sigma = 0.5 * acc * t * t;
+    } else if (t < T - ta) {
+      sigma = 0.5 * acc * ta * ta + vpeak * (t - ta);
+    } else {
+      const double r = T - t;
+      sigma = 1.0 - 0.5 * acc * r * r;
+    }
+    JointArray q{};
+    for (std::size_t i = 0; i < 3; ++i) q[i] = from[i] + (to[i] - from[i]) * sigma;
+    trajectory.q.push_back(q);
+    trajectory.x.push_back(kinematics.forward(q));
+  }
+  finish(trajectory);
+  return trajectory;
+}
+
+Increments split_into_increments(const std::vector<Vec3>& waypoints, double increment_m) {
+  Increments out;
+  for (std::size_t leg = 0; leg + 1 < waypoints.size(); ++leg) {
+    const Vec3 d = waypoints[leg + 1] - waypoints[leg];
+    const int n = std::max(1, static_cast<int>(std::floor(d.norm() / increment_m + 1e-9)));
+    for (int k = 1; k <= n; ++k) out.points.push_back(waypoints[leg] + d * (static_cast<double>(k) / n));
+    out.per_leg.push_back(n);
+  }
+  return out;
+}
+
+}  // namespace telerobot::planner

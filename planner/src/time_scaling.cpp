@@ -1,0 +1,281 @@
+#include "telerobot/planner/time_scaling.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "telerobot/error.hpp"
+
+namespace telerobot::planner {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr std::size_t kMinIntervalsPerPiece = 8;
+
+// Joint-space coefficients of one side of a grid point: qdd = a * s_ddot + b * s_dot^2.
+struct Side {
+  Vec3 a = Vec3::Zero();
+  Vec3 b = Vec3::Zero();
+};
+
+struct GridPoint {
+  double s = 0.0;
+  Side left, right;
+  bool has_left = false;
+  double x_cap = kInf;  // upper bound on s_dot^2 from speed limits
+};
+
+std::string format_point(const Vec3& p) {
+  std::ostringstream out;
+  out.precision(3);
+  out << std::fixed << "(" << p.x() << ", " << p.y() << ", " << p.z() << ")";
+  return out.str();
+}
+
+}  // namespace
+
+void TimedPath::state_at(double t, double& s, double& s_dot, std::size_t& hint) const noexcept {
+  if (t <= 0.0 || t_.size() < 2) {
+    s = 0.0;
+    s_dot = x_.empty() ? 0.0 : std::sqrt(x_.front());
+    return;
+  }
+  if (t >= t_.back()) {
+    s = s_.back();
+    s_dot = 0.0;
+    return;
+  }
+  std::size_t k = std::min(hint, t_.size() - 2);
+  while (k > 0 && t_[k] > t) --k;
+  while (k + 2 < t_.size() && t_[k + 1] <= t) ++k;
+  hint = k;
+  const double ds = s_[k + 1] - s_[k];
+  const double v0 = std::sqrt(x_[k]);
+  const double u = ds > 0.0 ? (x_[k + 1] - x_[k]) / (2.0 * ds) : 0.0;
+  const double tau = t - t_[k];
+  s = std::min(s_[k] + v0 * tau + 0.5 * u * tau * tau, s_[k + 1]);
+  s_dot = std::max(0.0, v0 + u * tau);
+}
+
+double TimedPath::time_at(double s) const noexcept {
+  const auto it = std::lower_bound(s_.begin(), s_.end(), s);
+  if (it == s_.end()) return duration_s();
+  return t_[static_cast<std::size_t>(it - s_.begin())];
+}
+
+double TimedPath::peak_speed() const noexcept {
+  double peak = 0.0;
+  for (double x : x_) peak = std::max(peak, std::sqrt(x));
+  return peak;
+}
+
+TimeScaler::TimeScaler(const arm::Kinematics& kinematics, const JointLimits& limits, double safety)
+    : kinematics_(kinematics), limits_(limits), safety_(safety) {}
+
+TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer& name_leg,
+                            double max_grid_step_m) const {
+  TimedPath out;
+  if (path.empty()) return out;
+  std::vector<GridPoint> grid;
+  const auto& pieces = path.pieces();
+  const Vec3 amax(limits_.max_acceleration[0] * safety_, limits_.max_acceleration[1] * safety_,
+                  limits_.max_acceleration[2] * safety_);
+  const Vec3 vmax(limits_.max_velocity[0] * safety_, limits_.max_velocity[1] * safety_,
+                  limits_.max_velocity[2] * safety_);
+
+  auto side_at = [&](const PathPiece& piece, double local_s, double& x_cap) {
+    const PathPoint pp = piece.at(local_s);
+    JointArray q{};
+    const arm::IkStatus status = kinematics_.inverse_fast(pp.p, q);
+    if (status != arm::IkStatus::ok) {
+      const arm::IkResult why = kinematics_.inverse(pp.p);
+      throw Error(ErrorKind::unprocessable, "unreachable_waypoint",
+                  name_leg(piece.leg) + " passes " + format_point(pp.p) + ": " + why.message);
+    }
+    const arm::Mat3 jac = kinematics_.jacobian(q);
+    const Eigen::PartialPivLU<arm::Mat3> lu(jac);
+    const Vec3 dq = lu.solve(pp.dp);
+    // d(J)/ds * q' by a central difference of the Jacobian along q'.
+    constexpr double h = 1e-6;
+    JointArray qp{}, qm{};
+    for (std::size_t i = 0; i < 3; ++i) {
+      qp[i] = q[i] + h * dq[static_cast<Eigen::Index>(i)];
+      qm[i] = q[i] - h * dq[static_cast<Eigen::Index>(i)];
+    }
+    const Vec3 jdot_dq = (kinematics_.jacobian(qp) - kinematics_.jacobian(qm)) / (2.0 * h) * dq;
+    if (refuse_slow_lines_ && piece.kind == PathPiece::Kind::line) {
+      for (Eigen::Index i = 0; i < 3; ++i) {
+        const double needed = piece.speed_limit * std::abs(dq[i]);
+        const double limit = limits_.max_velocity[static_cast<std::size_t>(i)];
+        if (needed > limit) {
+          std::ostringstream msg;
+          msg.precision(3);
+          msg << name_leg(piece.leg) << ": at " << format_point(pp.p) << " the assigned speed of "
+              << piece.speed_limit << " m/s needs joint " << (i + 1) << " to turn at " << needed
+              << " rad/s, above its limit of " << limit << " rad/s; lower the velocity";
+          throw Error(ErrorKind::unprocessable, "limits_violated", msg.str());
+        }
+      }
+    }
+    Side side;
+    side.a = dq;
+    side.b = lu.solve(pp.ddp - jdot_dq);
+    x_cap = std::min(x_cap, piece.speed_limit * piece.speed_limit);
+    for (Eigen::Index i = 0; i < 3; ++i) {
+      if (std::abs(dq[i]) > 1e-12) x_cap = std::min(x_cap, std::pow(vmax[i] / std::abs(dq[i]), 2));
+    }
+    return side;
+  };
+
+  for (std::size_t p = 0; p < pieces.size(); ++p) {
+    const PathPiece& piece = pieces[p];
+    const auto n = std::max<std::size_t>(kMinIntervalsPerPiece,
+                                         static_cast<std::size_t>(std::ceil(piece.length / max_grid_step_m)));
+    for (std::size_t k = 0; k <= n; ++k) {
+      const double local = piece.length * static_cast<double>(k) / static_cast<double>(n);
+      if (k == 0 && p > 0) {
+        // Shared boundary with the previous piece: add this piece's side to it.
+        GridPoint& g = grid.back();
+        g.left = g.right;
+        g.has_left = true;
+        g.right = side_at(piece, 0.0, g.x_cap);
+        continue;
+      }
+      GridPoint g;
+      g.s = piece.s0 + local;
+      g.right = side_at(piece, local, g.x_cap);
+      if (k == n && piece.stop_at_end) g.x_cap = 0.0;
+      grid.push_back(g);
+    }
+  }
+  grid.back().x_cap = 0.0;  // end at rest
+
+  // Feasible path acceleration range at (point, x): the intersection over joints and sides.
+  auto range = [&](const GridPoint& g, double x, double& lo, double& hi) {
+    lo = -kInf;
+    hi = kInf;
+    auto apply = [&](const Side& side) {
+      for (Eigen::Index i = 0; i < 3; ++i) {
+        const double a = side.a[i], b = side.b[i] * x, lim = amax[i];
+        if (std::abs(a) < 1e-12) {
+          if (std::abs(b) > lim) lo = kInf;
+          continue;
+        }
+        double l = (-lim - b) / a, h = (lim - b) / a;
+        if (a < 0) std::swap(l, h);
+        lo = std::max(lo, l);
+        hi = std::min(hi, h);
+      }
+    };
+    apply(g.right);
+    if (g.has_left) apply(g.left);
+    return lo <= hi;
+  };
+
+  const std::size_t n = grid.size();
+  std::vector<double> mvc(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    double lo, hi;
+    double cap = grid[k].x_cap;
+    if (cap == 0.0 || range(grid[k], cap, lo, hi)) {
+      mvc[k] = cap;
+      continue;
+    }
+    double a = 0.0, b = std::isfinite(cap) ? cap : 100.0;
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (a + b);
+      (range(grid[k], mid, lo, hi) ? a : b) = mid;
+    }
+    mvc[k] = a;
+  }
+
+  std::vector<double> back(n);
+  back[n - 1] = mvc[n - 1];
+  for (std::size_t k = n - 1; k-- > 0;) {
+    const double ds = grid[k + 1].s - grid[k].s;
+    double lo, hi;
+    range(grid[k + 1], back[k + 1], lo, hi);
+    back[k] = std::min(mvc[k], back[k + 1] - 2.0 * ds * std::min(lo, 0.0));
+  }
+  std::vector<double> x(n);
+  x[0] = std::min(start_speed * start_speed, back[0]);
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    const double ds = grid[k + 1].s - grid[k].s;
+    double lo, hi;
+    range(grid[k], x[k], lo, hi);
+    x[k + 1] = std::max(0.0, std::min(back[k + 1], x[k] + 2.0 * ds * hi));
+  }
+
+  out.s_.resize(n);
+  out.x_ = x;
+  out.t_.resize(n);
+  out.t_[0] = 0.0;
+  for (std::size_t k = 0; k < n; ++k) out.s_[k] = grid[k].s;
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    const double ds = out.s_[k + 1] - out.s_[k];
+    const double v = std::sqrt(x[k]) + std::sqrt(x[k + 1]);
+    out.t_[k + 1] = out.t_[k] + (v > 1e-12 ? 2.0 * ds / v : 0.0);
+  }
+  return out;
+}
+
+void TimeScaler::sample(const Path& path, const TimedPath& timed, double period_s, double t0,
+                        Trajectory& out) const {
+  out.period_s = period_s;
+  const double duration = timed.duration_s();
+  std::size_t hint = 0, piece_hint = 0;
+  JointArray q{};
+  auto push = [&](double s) {
+    piece_hint = path.piece_at(s, piece_hint);
+    const PathPiece& piece = path.pieces()[piece_hint];
+    const Vec3 p = piece.at(s - piece.s0).p;
+    kinematics_.inverse_fast(p, q);  // reachability was checked on the grid
+    out.q.push_back(q);
+    out.x.push_back(p);
+  };
+  double t = t0;
+  for (; t < duration; t += period_s) {
+    double s, s_dot;
+    timed.state_at(t, s, s_dot, hint);
+    push(s);
+  }
+  push(path.length());
+}
+
+void finish(Trajectory& trajectory) {
+  const std::size_t n = trajectory.q.size();
+  trajectory.qd.assign(n, JointArray{});
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    for (std::size_t i = 0; i < 3; ++i) {
+      trajectory.qd[k][i] = (trajectory.q[k + 1][i] - trajectory.q[k][i]) / trajectory.period_s;
+    }
+  }
+}
+
+LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits) {
+  LimitReport report;
+  const double T = trajectory.period_s;
+  const auto& q = trajectory.q;
+  for (std::size_t k = 0; k + 1 < q.size(); ++k) {
+    for (std::size_t i = 0; i < 3; ++i) {
+      const double v = std::abs(q[k + 1][i] - q[k][i]) / T / limits.max_velocity[i];
+      if (v > report.peak_velocity_ratio) {
+        report.peak_velocity_ratio = v;
+        report.velocity_joint = static_cast<int>(i);
+        report.velocity_sample = k;
+      }
+      if (k == 0) continue;
+      const double a =
+          std::abs(q[k + 1][i] - 2.0 * q[k][i] + q[k - 1][i]) / (T * T) / limits.max_acceleration[i];
+      if (a > report.peak_acceleration_ratio) {
+        report.peak_acceleration_ratio = a;
+        report.acceleration_joint = static_cast<int>(i);
+        report.acceleration_sample = k;
+      }
+    }
+  }
+  return report;
+}
+
+}  // namespace telerobot::planner

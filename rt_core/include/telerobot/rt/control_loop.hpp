@@ -1,0 +1,72 @@
+#pragma once
+// One control cycle of the local controller (the paper's RT3-RT5), independent of the
+// clock that drives it: the wall-clock periodic thread (RtThread) and lockstep runs call
+// the same cycle().
+#include <cstdint>
+
+#include "telerobot/rt/fifo.hpp"
+#include "telerobot/rt/loop_config.hpp"
+#include "telerobot/rt/pi_controller.hpp"
+#include "telerobot/rt/servo_interface.hpp"
+
+namespace telerobot::rt {
+
+struct CycleTiming {
+  int32_t wake_latency_ns = 0;
+  int32_t previous_compute_ns = 0;
+  uint32_t skipped_periods = 0;
+};
+
+class ControlLoop {
+ public:
+  // Configuration time: may be slow, never called from the loop.
+  ControlLoop(const LoopConfig& config, ServoInterface& servo, LoopFifos& fifos);
+
+  // Latches the encoders and holds where the arm is. Call before the first cycle.
+  void initialise() noexcept;
+
+  // One period: commands, one input sample, encoders, PI, D/A, measurement out.
+  // @note real-time safe: no allocation, no locks, no system calls.
+  void cycle(const CycleTiming& timing) noexcept;
+
+  LoopMode mode() const noexcept { return mode_; }
+  uint64_t cycles() const noexcept { return cycle_; }
+  uint64_t underruns() const noexcept { return underruns_; }
+  uint64_t output_overflows() const noexcept { return output_overflows_; }
+  const JointArray& setpoint() const noexcept { return q_ref_; }
+
+ private:
+  void handle_command(const Command& command) noexcept;
+  void begin_stop() noexcept;
+  void next_reference() noexcept;
+  void advance_stop_ramp() noexcept;
+  void read_position() noexcept;
+  bool check_fault() noexcept;
+  JointArray to_dac(const JointArray& u, DacArray& codes) const noexcept;
+
+  LoopConfig config_;
+  ServoInterface& servo_;
+  LoopFifos& fifos_;
+  PiController pi_;
+  double count_to_rad_ = 0.0;
+  double dac_scale_ = 0.0;  // codes per rad/s
+  int32_t dac_max_code_ = 0;
+
+  LoopMode mode_ = LoopMode::hold;
+  uint64_t cycle_ = 0;
+  uint32_t active_tag_ = 0;
+  uint32_t cancelled_tag_ = 0;  // samples of this tag or older are discarded
+  uint64_t remaining_ = 0;      // samples of the active motion still to consume
+  uint32_t index_ = 0;
+  uint32_t flags_ = 0;
+  JointArray q_{};
+  JointArray q_ref_{};
+  JointArray qd_ref_{};
+  JointArray qd_ref_previous_{};
+  JointArray stop_deceleration_{};  // rad/s^2 per joint during a controlled stop
+  uint32_t estop_seen_ = 0;
+  uint64_t underruns_ = 0;
+  uint64_t output_overflows_ = 0;
+};
+
+}  // namespace telerobot::rt

@@ -1,0 +1,30 @@
+#pragma once
+// Everything the control loop needs to know about the arm, in plain numbers. Built from the
+// robot config on the non-real-time side; rt_core itself reads no files.
+#include "telerobot/rt/types.hpp"
+
+namespace telerobot::rt {
+
+struct LoopConfig {
+  double period_s = 0.001;
+  int64_t encoder_counts_per_rev = 819200;
+  int dac_bits = 16;
+  double dac_full_scale_rad_s = 2.0;
+  JointArray kp_per_s{};   // position loop, proportional
+  JointArray ki_per_s2{};  // position loop, integral
+  double integral_limit_rad_s = 0.3;
+  JointArray acceleration_feedforward_s{};  // velocity lead per unit reference acceleration
+  JointArray q_min{};                       // rad
+  JointArray q_max{};                       // rad
+  JointArray max_velocity{};                // rad/s
+  JointArray max_acceleration{};            // rad/s^2
+  // Velocity commands may exceed the planning limit by this factor so that the loop can
+  // correct errors while tracking a reference that runs at the limit.
+  double command_velocity_margin = 1.2;
+  // A joint error beyond this faults the loop (commands zero, like an estop).
+  double following_error_limit_rad = 0.05;
+  // Joint range overrun tolerated before faulting.
+  double range_margin_rad = 0.02;
+};
+
+}  // namespace telerobot::rt

@@ -1,0 +1,58 @@
+#pragma once
+// The wall-clock driver of the control loop: a periodic pthread that sleeps to absolute
+// deadlines (next += period). A late wake-up counts as a deadline miss and the periods it
+// overran are skipped, never caught up in a burst. SCHED_FIFO and mlockall where the
+// system allows; otherwise a warning and a normal thread (unless `require_realtime`).
+#include <pthread.h>
+
+#include <atomic>
+#include <string>
+
+#include "telerobot/rt/control_loop.hpp"
+#include "telerobot/rt/loop_stats.hpp"
+
+namespace telerobot::rt {
+
+struct RtThreadOptions {
+  int priority = 80;  // SCHED_FIFO priority, 0 for a normal thread
+  int cpu = -1;       // pin to this CPU, -1 for none
+  bool lock_memory = true;
+  bool require_realtime = false;  // throw instead of falling back to a normal thread
+};
+
+class RtThread {
+ public:
+  RtThread(ControlLoop& loop, double period_s, RtThreadOptions options);
+  ~RtThread();
+  RtThread(const RtThread&) = delete;
+  RtThread& operator=(const RtThread&) = delete;
+
+  // Starts the thread. Throws std::runtime_error with the reason when it cannot start.
+  void start();
+  // Asks the loop to end after its current cycle and joins it. Idempotent.
+  void stop();
+
+  bool running() const noexcept { return running_.load(); }
+  bool realtime() const noexcept { return realtime_; }
+  // Empty when SCHED_FIFO and mlockall took effect; otherwise why not.
+  const std::string& warning() const noexcept { return warning_; }
+  const LoopStats& stats() const noexcept { return stats_; }
+  LoopStats& stats() noexcept { return stats_; }
+
+ private:
+  static void* entry(void* self) noexcept;
+  void run() noexcept;
+
+  ControlLoop& loop_;
+  int64_t period_ns_;
+  RtThreadOptions options_;
+  pthread_t thread_{};
+  std::atomic<bool> running_{false};
+  std::atomic<bool> stop_requested_{false};
+  bool started_ = false;
+  bool realtime_ = false;
+  std::string warning_;
+  LoopStats stats_;
+};
+
+}  // namespace telerobot::rt

@@ -1,0 +1,215 @@
+#include "telerobot/rt/control_loop.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace telerobot::rt {
+namespace {
+
+PiController::Gains make_gains(const LoopConfig& config) {
+  PiController::Gains gains;
+  gains.kp = config.kp_per_s;
+  gains.ki = config.ki_per_s2;
+  gains.integral_limit = config.integral_limit_rad_s;
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    gains.output_limit[i] =
+        std::min(config.max_velocity[i] * config.command_velocity_margin, config.dac_full_scale_rad_s);
+  }
+  return gains;
+}
+
+}  // namespace
+
+ControlLoop::ControlLoop(const LoopConfig& config, ServoInterface& servo, LoopFifos& fifos)
+    : config_(config), servo_(servo), fifos_(fifos), pi_(make_gains(config)) {
+  count_to_rad_ = 2.0 * std::numbers::pi / static_cast<double>(config.encoder_counts_per_rev);
+  dac_max_code_ = (1 << (config.dac_bits - 1)) - 1;
+  dac_scale_ = static_cast<double>(dac_max_code_) / config.dac_full_scale_rad_s;
+}
+
+void ControlLoop::initialise() noexcept {
+  estop_seen_ = fifos_.estop_requests.load(std::memory_order_acquire);
+  read_position();
+  q_ref_ = q_;
+  qd_ref_ = JointArray{};
+  pi_.reset();
+  mode_ = LoopMode::hold;
+}
+
+void ControlLoop::read_position() noexcept {
+  CountArray counts{};
+  servo_.read_counts(counts);
+  for (std::size_t i = 0; i < kJoints; ++i) q_[i] = static_cast<double>(counts[i]) * count_to_rad_;
+}
+
+void ControlLoop::handle_command(const Command& command) noexcept {
+  switch (command.type) {
+    case CommandType::start:
+      if (mode_ == LoopMode::estop || mode_ == LoopMode::fault || command.motion_tag <= cancelled_tag_)
+        return;
+      if (mode_ == LoopMode::track && command.motion_tag == active_tag_) {
+        remaining_ += command.sample_count;  // the same motion streams in: extend it
+        return;
+      }
+      if (mode_ == LoopMode::stopping) return;  // a stop finishes before anything new starts
+      active_tag_ = command.motion_tag;
+      remaining_ = command.sample_count;
+      mode_ = LoopMode::track;
+      return;
+    case CommandType::stop:
+      if (mode_ == LoopMode::track || (mode_ == LoopMode::hold && remaining_ > 0)) begin_stop();
+      cancelled_tag_ = active_tag_;
+      return;
+    case CommandType::hold:
+      if (mode_ == LoopMode::track) {
+        cancelled_tag_ = active_tag_;
+        remaining_ = 0;
+        qd_ref_ = JointArray{};
+        mode_ = LoopMode::hold;
+      }
+      return;
+    case CommandType::estop:
+      if (mode_ != LoopMode::fault) mode_ = LoopMode::estop;
+      cancelled_tag_ = active_tag_;
+      remaining_ = 0;
+      return;
+    case CommandType::reset:
+      if (mode_ == LoopMode::estop || mode_ == LoopMode::fault) {
+        q_ref_ = q_;  // hold where the arm came to rest, never jump back
+        qd_ref_ = JointArray{};
+        pi_.reset();
+        mode_ = LoopMode::hold;
+      }
+      return;
+  }
+}
+
+void ControlLoop::begin_stop() noexcept {
+  // Decelerate every joint at a rate that brings all of them to rest at the same instant,
+  // no joint above its acceleration limit: the reference keeps its direction in joint space.
+  double stop_time = 0.0;
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    stop_time = std::max(stop_time, std::abs(qd_ref_[i]) / config_.max_acceleration[i]);
+  }
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    stop_deceleration_[i] = stop_time > 0.0 ? qd_ref_[i] / stop_time : 0.0;
+  }
+  remaining_ = 0;
+  mode_ = LoopMode::stopping;
+}
+
+void ControlLoop::advance_stop_ramp() noexcept {
+  bool moving = false;
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    const double v = qd_ref_[i];
+    double next = v - stop_deceleration_[i] * config_.period_s;
+    if ((v > 0.0 && next <= 0.0) || (v < 0.0 && next >= 0.0)) next = 0.0;
+    q_ref_[i] += 0.5 * (v + next) * config_.period_s;
+    qd_ref_[i] = next;
+    moving = moving || next != 0.0;
+  }
+  if (!moving) mode_ = LoopMode::hold;
+}
+
+void ControlLoop::next_reference() noexcept {
+  Setpoint sample;
+  // Discard samples of cancelled or superseded motions; bounded by the FIFO size.
+  while (fifos_.input.pop(sample)) {
+    if (sample.motion_tag <= cancelled_tag_ || sample.motion_tag < active_tag_) continue;
+    q_ref_ = sample.q;
+    qd_ref_ = sample.qd;
+    index_ = sample.index;
+    if (--remaining_ == 0) {
+      flags_ |= kMotionEnd;
+      qd_ref_ = JointArray{};
+      mode_ = LoopMode::hold;  // RT5: keep the last setpoint until the next start
+    }
+    return;
+  }
+  flags_ |= kUnderrun;
+  ++underruns_;
+  qd_ref_ = JointArray{};
+}
+
+bool ControlLoop::check_fault() noexcept {
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    const bool following = std::abs(q_ref_[i] - q_[i]) > config_.following_error_limit_rad;
+    const bool range = q_[i] < config_.q_min[i] - config_.range_margin_rad ||
+                       q_[i] > config_.q_max[i] + config_.range_margin_rad;
+    if (following || range) return true;
+  }
+  return false;
+}
+
+JointArray ControlLoop::to_dac(const JointArray& u, DacArray& codes) const noexcept {
+  JointArray applied{};
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    const double code = std::clamp(std::nearbyint(u[i] * dac_scale_), -static_cast<double>(dac_max_code_),
+                                   static_cast<double>(dac_max_code_));
+    codes[i] = static_cast<int32_t>(code);
+    applied[i] = code / dac_scale_;
+  }
+  return applied;
+}
+
+void ControlLoop::cycle(const CycleTiming& timing) noexcept {
+  flags_ = timing.skipped_periods > 0 ? kDeadlineMiss : 0u;
+  const uint32_t estops = fifos_.estop_requests.load(std::memory_order_acquire);
+  if (estops != estop_seen_) {
+    estop_seen_ = estops;
+    handle_command(Command{CommandType::estop, 0, 0, 0.0});
+  }
+  Command command;
+  while (fifos_.command.pop(command)) handle_command(command);
+
+  read_position();
+  if (mode_ == LoopMode::track) {
+    next_reference();
+  } else if (mode_ == LoopMode::stopping) {
+    advance_stop_ramp();
+  }
+  if ((mode_ == LoopMode::track || mode_ == LoopMode::hold || mode_ == LoopMode::stopping) && check_fault()) {
+    mode_ = LoopMode::fault;
+    cancelled_tag_ = active_tag_;
+    remaining_ = 0;
+  }
+
+  JointArray u{};
+  if (mode_ == LoopMode::estop || mode_ == LoopMode::fault) {
+    pi_.reset();
+    qd_ref_ = JointArray{};
+  } else {
+    bool saturated = false;
+    JointArray feedforward = qd_ref_;
+    for (std::size_t i = 0; i < kJoints; ++i) {
+      const double acceleration = (qd_ref_[i] - qd_ref_previous_[i]) / config_.period_s;
+      feedforward[i] += config_.acceleration_feedforward_s[i] * acceleration;
+    }
+    u = pi_.update(q_ref_, feedforward, q_, config_.period_s, saturated);
+    if (saturated) flags_ |= kSaturated;
+  }
+  qd_ref_previous_ = qd_ref_;
+  DacArray codes{};
+  const JointArray applied = to_dac(u, codes);
+  servo_.write_dac(codes);
+  servo_.advance(config_.period_s);
+
+  Measurement m;
+  m.cycle = cycle_;
+  m.t_s = static_cast<double>(cycle_) * config_.period_s;
+  m.q_ref = q_ref_;
+  m.qd_ref = qd_ref_;
+  m.q = q_;
+  m.u = applied;
+  m.mode = mode_;
+  m.motion_tag = active_tag_;
+  m.index = index_;
+  m.flags = flags_;
+  m.wake_latency_ns = timing.wake_latency_ns;
+  m.compute_ns = timing.previous_compute_ns;
+  m.skipped_periods = timing.skipped_periods;
+  if (!fifos_.output.push(m)) ++output_overflows_;
+  ++cycle_;
+}
+
+}  // namespace telerobot::rt

@@ -1,0 +1,144 @@
+#include "telerobot/rt/rt_thread.hpp"
+
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+namespace telerobot::rt {
+namespace {
+
+constexpr int64_t kNsPerS = 1'000'000'000;
+
+int64_t to_ns(const timespec& ts) noexcept {
+  return ts.tv_sec * kNsPerS + ts.tv_nsec;
+}
+timespec to_timespec(int64_t ns) noexcept {
+  timespec ts{};
+  ts.tv_sec = ns / kNsPerS;
+  ts.tv_nsec = ns % kNsPerS;
+  return ts;
+}
+int64_t now_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);  // vDSO: no system call
+  return to_ns(ts);
+}
+
+// Touch the stack the loop will use so that no page fault happens after start.
+void prefault_stack() noexcept {
+  constexpr std::size_t kBytes = 256 * 1024;
+  unsigned char buffer[kBytes];
+  std::memset(buffer, 0, kBytes);
+  asm volatile("" : : "r"(buffer) : "memory");  // keep the writes
+}
+
+}  // namespace
+
+RtThread::RtThread(ControlLoop& loop, double period_s, RtThreadOptions options)
+    : loop_(loop), period_ns_(static_cast<int64_t>(std::llround(period_s * 1e9))), options_(options) {}
+
+RtThread::~RtThread() {
+  stop();
+}
+
+void RtThread::start() {
+  if (started_) return;
+  std::string why;
+  if (options_.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    why = std::string("mlockall failed: ") + std::strerror(errno);
+  }
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  pthread_attr_setstacksize(&attr, 1024 * 1024);
+  bool fifo = options_.priority > 0;
+  if (fifo) {
+    sched_param param{};
+    param.sched_priority = options_.priority;
+    pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
+    pthread_attr_setschedpolicy(&attr, SCHED_FIFO);
+    pthread_attr_setschedparam(&attr, &param);
+  }
+  if (options_.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(options_.cpu, &set);
+    pthread_attr_setaffinity_np(&attr, sizeof(set), &set);
+  }
+  running_ = true;
+  stop_requested_ = false;
+  int rc = pthread_create(&thread_, &attr, &RtThread::entry, this);
+  if (rc == EPERM && fifo) {
+    // Not allowed to use SCHED_FIFO here: fall back to a normal thread, loudly.
+    if (options_.require_realtime) {
+      pthread_attr_destroy(&attr);
+      running_ = false;
+      throw std::runtime_error("SCHED_FIFO not permitted (run as root or grant CAP_SYS_NICE / rtprio)");
+    }
+    why += std::string(why.empty() ? "" : "; ") + "SCHED_FIFO not permitted";
+    pthread_attr_setinheritsched(&attr, PTHREAD_INHERIT_SCHED);
+    fifo = false;
+    rc = pthread_create(&thread_, &attr, &RtThread::entry, this);
+  }
+  pthread_attr_destroy(&attr);
+  if (rc != 0) {
+    running_ = false;
+    throw std::runtime_error(std::string("cannot start the control thread: ") + std::strerror(rc));
+  }
+  if (!fifo && options_.priority == 0)
+    why += std::string(why.empty() ? "" : "; ") + "normal thread by request";
+  realtime_ = fifo && why.empty();
+  warning_ = why;
+  started_ = true;
+}
+
+void RtThread::stop() {
+  if (!started_) return;
+  stop_requested_ = true;
+  pthread_join(thread_, nullptr);
+  started_ = false;
+  running_ = false;
+}
+
+void* RtThread::entry(void* self) noexcept {
+  prefault_stack();
+  static_cast<RtThread*>(self)->run();
+  return nullptr;
+}
+
+void RtThread::run() noexcept {
+  int64_t next = now_ns() + period_ns_;
+  int32_t previous_compute = 0;
+  while (!stop_requested_.load(std::memory_order_relaxed)) {
+    const timespec deadline = to_timespec(next);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr) == EINTR) {
+    }
+    const int64_t woke = now_ns();
+    const int64_t latency = woke - next;
+    CycleTiming timing;
+    timing.wake_latency_ns = static_cast<int32_t>(std::min<int64_t>(latency, INT32_MAX));
+    timing.previous_compute_ns = previous_compute;
+    if (latency >= period_ns_) {
+      // Overrun: skip the missed periods instead of running them back to back.
+      const int64_t missed = latency / period_ns_;
+      timing.skipped_periods = static_cast<uint32_t>(missed);
+      next += missed * period_ns_;
+      stats_.deadline_misses.fetch_add(1, std::memory_order_relaxed);
+      stats_.skipped_periods.fetch_add(static_cast<uint64_t>(missed), std::memory_order_relaxed);
+    }
+    loop_.cycle(timing);
+    const int64_t done = now_ns();
+    previous_compute = static_cast<int32_t>(done - woke);
+    stats_.wake_latency.add(latency);
+    stats_.compute.add(done - woke);
+    stats_.cycles.fetch_add(1, std::memory_order_relaxed);
+    next += period_ns_;
+  }
+  running_ = false;
+}
+
+}  // namespace telerobot::rt
