@@ -83,7 +83,9 @@ export class MotionPanel {
       const p = await api.plan(req);
       this.last_plan = p;
       const info = $('plan-info');
-      info.textContent = `Planned: ${p.planned_duration_s?.toFixed?.(2) ?? '?'} s, path ${p.path_length_m?.toFixed?.(3) ?? '?'} m, ${p.samples ?? '?'} samples.`;
+      const approach = p.approach_duration_s > 0 ? ` (+ ${p.approach_duration_s.toFixed(2)} s approach)` : '';
+      const incs = Array.isArray(p.increments) ? `, increments ${p.increments.join(' / ')}` : '';
+      info.textContent = `Planned: ${p.planned_duration_s?.toFixed?.(2) ?? '?'} s${approach}, path ${p.path_length_m?.toFixed?.(3) ?? '?'} m, ${p.samples ?? '?'} samples${incs}.`;
       info.dataset.duration = String(p.planned_duration_s ?? '');
       this.show_preview(p.preview);
       hide_banner();
@@ -118,7 +120,7 @@ export class MotionPanel {
       await this.app.ensure_lock();
       const res = await api.execute(req);
       const seen = this.started.has(res.id);
-      this.motion = { id: res.id, planned_duration_s: res.planned_duration_s ?? this.last_plan?.planned_duration_s ?? null,
+      this.motion = { id: res.id, planned_duration_s: (res.planned_duration_s ?? this.last_plan?.planned_duration_s ?? 0) + (res.approach_duration_s ?? 0) || null,
         t0: seen ? this.started.get(res.id) : null, started: seen };
       $('motion-progress').value = 0;
       $('motion-progress-text').textContent = `${res.id}: starting`;
