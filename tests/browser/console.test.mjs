@@ -166,6 +166,25 @@ test('jog with buttons and keyboard moves the measured position by the steps ask
   assert.equal(await page.locator(tid('jog-error')).textContent(), '');
 });
 
+test('a gamepad (Gamepad API) jogs: left stick forward moves +x', async () => {
+  const { page } = await operator();
+  await take_lock(page);
+  const x0 = await settle(page);
+  // A stand-in for a connected pad: the console polls navigator.getGamepads() every frame.
+  await page.evaluate(() => {
+    const pad = { id: 'test pad', connected: true, axes: [0, -1, 0, 0], buttons: Array.from({ length: 16 }, () => ({ pressed: false, value: 0 })) };
+    window.__pad = pad;
+    navigator.getGamepads = () => [pad];
+  });
+  await page.locator(tid('gamepad-state')).filter({ hasText: 'test pad' }).waitFor({ timeout: 5000 });
+  await page.waitForTimeout(250); // one increment a 200 ms while the stick is held
+  await page.evaluate(() => { window.__pad.axes[1] = 0; });
+  const x1 = await settle(page);
+  assert.ok(x1[0] - x0[0] > 0.005, `gamepad +x: ${x0[0]} -> ${x1[0]}`);
+  assert.ok(Math.abs(x1[1] - x0[1]) < 0.0015 && Math.abs(x1[2] - x0[2]) < 0.0015, 'other axes unchanged');
+  await page.evaluate(() => { navigator.getGamepads = () => []; });
+});
+
 test('E-STOP from the keyboard stops the arm within one control period and Reset brings control back', async () => {
   const { page } = await operator();
   await take_lock(page);
@@ -242,6 +261,28 @@ test('an observer cannot command; a second operator sees who holds the lock', as
   await op.locator(tid('lock-release')).click();
   await p2.locator(tid('lock-holder')).filter({ hasText: 'nobody' }).waitFor({ timeout: 5000 });
   assert.ok(await p2.locator(tid('lock-take')).isEnabled());
+});
+
+test('the waypoint editor adds, reorders, deletes and exports what it shows', async () => {
+  const { page } = await operator();
+  await import_request(page, { mode: 'low', waypoints: [[0.3, 0, 0.34], [0.3, 0.04, 0.31]], increment: 0.01, velocity: 0.02, policy: 'blend' });
+  assert.equal(await page.locator(tid('mode-select')).inputValue(), 'low');
+  assert.ok(await page.locator(tid('increment-input')).isVisible());
+  assert.ok(!(await page.locator(tid('allowance-input')).isVisible()), 'allowance is for high mode only');
+  assert.equal(await page.locator(tid('policy-select')).inputValue(), 'blend');
+  await page.locator(tid('waypoint-add')).click();
+  assert.equal(await page.locator(`${tid('waypoints-table')} tbody tr`).count(), 3);
+  await page.locator(tid('wp-z-2')).fill('0.29');
+  await page.locator(tid('wp-z-2')).press('Tab');
+  await page.locator(tid('wp-up-2')).click(); // the new point becomes the second
+  assert.equal(await page.locator(tid('wp-z-1')).inputValue(), '0.29');
+  await page.locator(tid('wp-delete-0')).click();
+  assert.equal(await page.locator(`${tid('waypoints-table')} tbody tr`).count(), 2);
+  const [download] = await Promise.all([page.waitForEvent('download'), page.locator(tid('export-button')).click()]);
+  const req = JSON.parse(readFileSync(await download.path(), 'utf8'));
+  assert.deepEqual(req, { mode: 'low', waypoints: [[0.3, 0.04, 0.29], [0.3, 0.04, 0.31]], velocity: 0.02, increment: 0.01, policy: 'blend' });
+  await import_request(page, { waypoints: 'nonsense' }, 'bad.json');
+  assert.match(await page.locator(tid('editor-error')).textContent(), /waypoints/);
 });
 
 test('an unreachable waypoint: the server message is shown next to Plan and in the banner', async () => {
