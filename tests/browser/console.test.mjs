@@ -58,8 +58,12 @@ async function take_lock(page) {
   await page.locator(`${tid('lock-holder')}[data-mine=true]`).waitFor({ timeout: 5000 });
 }
 
+/** Imports a motion request file through the <input type=file> and waits until the editor has read it. */
 async function import_request(page, req, name = 'motion.json') {
-  await page.locator(tid('import-file')).setInputFiles({ name, mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(req)) });
+  const input = page.locator(tid('import-file'));
+  const n = Number((await input.getAttribute('data-imports')) ?? 0);
+  await input.setInputFiles({ name, mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(req)) });
+  await page.locator(`${tid('import-file')}[data-imports="${n + 1}"]`).waitFor({ state: 'attached', timeout: 5000 });
 }
 
 // A short triangle in front of the home pose, reachable, about 0.13 m long.

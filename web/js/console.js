@@ -62,7 +62,10 @@ export class Console {
       on_event: (m) => this.on_event(m),
       on_dropped: (k) => { this.dropped += k; $('dropped').textContent = `dropped: ${this.dropped}`; },
       on_gap: (k) => { this.gaps += k; },
-      on_reply: (m) => this.jog.on_reply(m),
+      on_reply: (m) => {
+        if (m.type === 'error' && !this.jog.pending.has(m.seq)) show_error(null, 'Stream', m.error ?? new Error('the server refused a message'));
+        else this.jog.on_reply(m);
+      },
       on_hello: (m) => {
         if (m.identity) this.identity = m.identity;
         if (m.role) this.role = m.role;
@@ -266,7 +269,18 @@ export class Console {
     if (m && m.t0 === null && m.started) m.t0 = s.t;
   }
 
+  log_event(ev) {
+    const ol = $('event-log');
+    const li = document.createElement('li');
+    li.dataset.event = ev.event;
+    const when = new Date().toLocaleTimeString();
+    li.textContent = `${when} ${ev.event}${ev.motion_id ? ' ' + ev.motion_id : ''}${ev.message ? ': ' + ev.message : ''}`;
+    ol.prepend(li);
+    while (ol.childElementCount > 30) ol.lastElementChild.remove(); // bounded
+  }
+
   on_event(ev) {
+    if (ev.event !== 'increment_done') this.log_event(ev);
     this.jog.on_event(ev);
     this.motions.on_event(ev);
     switch (ev.event) {

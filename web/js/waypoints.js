@@ -171,6 +171,7 @@ export class WaypointEditor {
       this.on_error(this.err, 'Import', e);
     } finally {
       input.value = ''; // the same file can be imported again
+      input.dataset.imports = String(Number(input.dataset.imports ?? 0) + 1); // tests wait on this
     }
   }
 
