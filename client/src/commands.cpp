@@ -162,7 +162,9 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
 
   const json state = json::parse(c.request("GET", "/api/v1/state").body);
   const Point here = to_point(state.at("x"));
-  uint64_t seq = state.value("last_increment_seq", uint64_t{0});
+  uint64_t seq = 0;
+  if (auto it = state.find("increments"); it != state.end() && it->is_object())
+    seq = it->value("last_seq", uint64_t{0});
   const bool took_lock = ensure_lock(c);
 
   struct Item {
@@ -171,7 +173,10 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
     bool approach;
   };
   std::vector<Item> items;
-  if (distance(here, waypoints.front()) > 1e-4) items.push_back({++seq, waypoints.front(), true});
+  // The approach to the first waypoint goes in increments of the same size, not counted.
+  if (distance(here, waypoints.front()) > 1e-4)
+    for (const auto& t : cut_into_increments({here, waypoints.front()}, increment).targets)
+      items.push_back({++seq, t, true});
   for (const auto& t : plan.targets) items.push_back({++seq, t, false});
   const uint64_t first_seq = items.front().seq, last_seq = items.back().seq;
 
@@ -179,7 +184,7 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
   StreamConnection s(ioc, c.tls(), c.url(), c.token());
   std::size_t next = 0;   // next item to send
   uint64_t done_seq = 0;  // highest increment_done
-  std::string failure;
+  std::string failure, motion_id;
   Clock::time_point legs_start{}, end{};
   const std::size_t window = policy == "blend" ? static_cast<std::size_t>(std::max(1, o.window)) : 1;
 
@@ -209,6 +214,8 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
         } else if (type == "event") {
           const std::string ev = m.value("event", "");
           if (ev == "increment_done" && m.contains("seq") && m["seq"].is_number()) {
+            if (m.contains("motion_id") && m["motion_id"].is_string())
+              motion_id = m["motion_id"].get<std::string>();
             done_seq = std::max(done_seq, m["seq"].get<uint64_t>());
             if (progress)
               progress_bar(static_cast<double>(done_seq - first_seq + 1) / static_cast<double>(items.size()),
@@ -251,6 +258,19 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
            {"first_seq", first_seq},
            {"last_seq", last_seq},
            {"completion_time_s", std::chrono::duration<double>(end - legs_start).count()}};
+  if (!motion_id.empty()) {
+    // The controller closes a live session once the arm has rested a moment; its summary
+    // then has the figures measured on the arm.
+    out["motion_id"] = motion_id;
+    for (int i = 0; i < 50; ++i) {
+      const json info = json::parse(c.request("GET", "/api/v1/motions/" + motion_id).body);
+      if (info.contains("summary")) {
+        out["summary"] = info["summary"];
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
   std::cout << out.dump(2) << std::endl;
   return 0;
 }

@@ -98,6 +98,7 @@ int run(const Flags& flags) {
   controller.set_telemetry_sink([&hub](std::span<const control::TelemetrySample> s) { hub.on_samples(s); });
   controller.set_event_sink([&hub](const control::Event& e) { hub.broadcast(control::to_json(e).dump()); });
   LiveWatchdog watchdog(ioc.get_executor(), controller, hub, metrics, config.watchdog_timeout_s);
+  watchdog.set_controller_emits_event(true);  // halt_live() announces `watchdog` itself
   Api api(config, controller, auth, lock, metrics, hub, watchdog);
   ServerContext ctx{
       config, api, metrics, hub, watchdog, tls, ConnectionTracker(config.limits.max_connections_per_address)};
