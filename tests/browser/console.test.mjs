@@ -1,7 +1,7 @@
 // Browser tests of the operator console: Debian's Chromium (headless, playwright-core) against a real
 // telerobotd on loopback. Run: node --test tests/browser/   (needs build/bin/telerobotd and `npm ci` in web/)
 
-import { test, before, after } from 'node:test';
+import { test, before, after, afterEach } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFileSync, mkdirSync } from 'node:fs';
 import path from 'node:path';
@@ -18,8 +18,12 @@ before(async () => {
   browser = await launch_browser();
 });
 
+// Each test closes its pages: the server limits connections per address.
+afterEach(async () => {
+  for (const c of contexts.splice(0)) await c.close().catch(() => {});
+});
+
 after(async () => {
-  for (const c of contexts) await c.close().catch(() => {});
   await browser?.close();
   await server?.stop();
 });
@@ -190,7 +194,7 @@ test('a gamepad (Gamepad API) jogs: left stick forward moves +x', async () => {
 });
 
 test('E-STOP from the keyboard stops the arm within one control period and Reset brings control back', async () => {
-  const { page } = await operator();
+  const { page } = await operator({ query: '?rate=1000' }); // every control cycle, to see the one where it stops
   await take_lock(page);
   await settle(page);
   await import_request(page, { ...SHORT_MOTION, velocity: 0.03 });
@@ -202,22 +206,40 @@ test('E-STOP from the keyboard stops the arm within one control period and Reset
     const tel = window.telerobot.telemetry;
     window.__samples = [];
     const ingest = tel.ingest.bind(tel);
-    tel.ingest = (msg) => { for (const s of msg.samples) window.__samples.push({ cycle: s.cycle, controller: s.controller, q: s.q }); ingest(msg); };
+    tel.ingest = (msg) => { for (const s of msg.samples) window.__samples.push({ cycle: s.cycle, controller: s.controller, q: s.q, at: performance.now() }); ingest(msg); };
+    document.addEventListener('keydown', (e) => { if (e.key === 'Escape') window.__esc_at = performance.now(); }, { capture: true, once: true });
   });
   await page.locator(tid('velocity-input')).focus(); // Esc works even while typing in a field
   await page.keyboard.press('Escape');
   await page.locator(`${tid('controller-state')}[data-state=estop]`).waitFor({ timeout: 2000 });
   await page.waitForTimeout(1500);
-  const { requested, samples } = await page.evaluate(() => ({ requested: window.telerobot.estop_cycle, samples: window.__samples }));
-  const first = samples.find((s) => s.controller === 'estop');
-  assert.ok(first, 'telemetry shows the estop');
-  if (Number.isInteger(requested)) {
-    assert.ok(first.cycle - requested <= 1, `estop requested at cycle ${requested}, in force at cycle ${first.cycle}`);
-  }
+  const { esc_at, samples } = await page.evaluate(() => ({ esc_at: window.__esc_at, samples: window.__samples }));
+  const k = samples.findIndex((s) => s.controller === 'estop');
+  assert.ok(k > 0, 'telemetry shows the run, then the estop');
+  const first = samples[k];
+  assert.equal(samples[k - 1].cycle, first.cycle - 1, 'consecutive cycles around the estop');
+  assert.ok(first.at - esc_at < 1000, `estop seen in telemetry ${Math.round(first.at - esc_at)} ms after the key`);
   const late = samples.filter((s) => s.cycle > first.cycle + 1000);
   assert.ok(late.length > 1, 'telemetry continues in estop');
   const a = late[0].q, b = late[late.length - 1].q;
   assert.ok(a.every((v, i) => Math.abs(v - b[i]) < 1e-3), 'the arm is at rest in estop');
+
+  // The motion's record shows the loop's side: servo commands are zero in the first estop cycle.
+  const row = page.locator(`${tid('motion-row')}[data-status=stopped]`).first();
+  await row.waitFor({ timeout: 10000 });
+  const csv = await page.evaluate(async (id) => (await fetch(`/api/v1/motions/${id}/record.csv`, { credentials: 'same-origin' })).text(),
+    await row.getAttribute('data-motion-id'));
+  const [header, ...rows] = csv.trim().split('\n');
+  const col = Object.fromEntries(header.split(',').map((h, i) => [h, i]));
+  const cells = rows.map((r) => r.split(','));
+  const ESTOP = '3'; // rt::LoopMode::estop
+  const e = cells.findIndex((c) => c[col.mode] === ESTOP);
+  assert.ok(e > 0, 'the record reaches the estop');
+  assert.ok(cells[e - 1][col.mode] !== ESTOP && Number(cells[e][col.cycle]) === Number(cells[e - 1][col.cycle]) + 1);
+  for (const u of ['u_1', 'u_2', 'u_3']) {
+    assert.equal(Number(cells[e][col[u]]), 0, `${u} is zero in the first estop cycle`);
+  }
+  assert.ok(['u_1', 'u_2', 'u_3'].some((u) => Number(cells[e - 1][col[u]]) !== 0), 'the servo was commanding the cycle before');
 
   await page.locator(tid('reset-button')).click();
   await page.locator(`${tid('controller-state')}:not([data-state=estop])`).waitFor({ timeout: 5000 });
@@ -243,10 +265,10 @@ test('an observer cannot command; a second operator sees who holds the lock', as
   assert.match(await o.locator(tid('lock-holder')).textContent(), /operator/);
   assert.ok(Number(await o.locator(tid('plot-joints')).getAttribute('data-points')) >= 0);
   const before_state = await o.locator(tid('controller-state')).textContent();
-  await o.keyboard.press('Escape'); // refused by the server for an observer; the page shows why
-  await o.waitForTimeout(500);
-  assert.notEqual(await o.locator(tid('controller-state')).textContent(), 'estop');
-  assert.equal(before_state === 'estop', false);
+  await o.keyboard.press('Escape'); // an observer's E-STOP key is refused on the page, with the reason
+  await o.locator(tid('safety-error')).filter({ hasText: 'observer' }).waitFor({ timeout: 2000 });
+  await o.waitForTimeout(300);
+  assert.equal(await o.locator(tid('controller-state')).textContent(), before_state);
 
   const ctx2 = await browser.newContext({ ignoreHTTPSErrors: true });
   contexts.push(ctx2);
