@@ -56,7 +56,7 @@ export class View3D {
     this.scene.background = new THREE.Color(0xe9edf2);
     this.camera = new THREE.PerspectiveCamera(45, 1, 0.01, 20);
     this.camera.up.set(0, 0, 1);
-    this.orbit = { az: -0.9, el: 0.45, dist: 1.15, target: new THREE.Vector3(0.15, 0, 0.22) };
+    this.orbit = { az: -0.5, el: 0.4, dist: 1.0, target: new THREE.Vector3(0.17, 0, 0.22) };
     this.place_camera();
 
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8090a0, 2.2));
@@ -110,6 +110,7 @@ export class View3D {
     this.path_geom = new THREE.BufferGeometry();
     this.path_geom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3), 3));
     this.path_geom.setDrawRange(0, 0);
+    this.path_mat = new THREE.MeshBasicMaterial({ color: 0x1f5fbf, transparent: true, opacity: 0.55 });
     this.path_line = new THREE.Line(this.path_geom, new THREE.LineBasicMaterial({ color: 0x1f5fbf }));
     this.path_line.frustumCulled = false;
     this.scene.add(this.path_line);
@@ -124,13 +125,16 @@ export class View3D {
     this.trail_line = new THREE.Line(this.trail_geom, new THREE.LineBasicMaterial({ color: 0xd0451b }));
     this.trail_line.frustumCulled = false;
     this.scene.add(this.trail_line);
+    this.trail_points = new THREE.Points(this.trail_geom, new THREE.PointsMaterial({ color: 0xd0451b, size: 3, sizeAttenuation: false }));
+    this.trail_points.frustumCulled = false;
+    this.scene.add(this.trail_points);
     this.trail_changed = false;
   }
 
   bind_orbit() {
     const c = this.renderer.domElement;
     let drag = null;
-    c.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY }; c.setPointerCapture(e.pointerId); });
+    c.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY }; this.user_moved = true; c.setPointerCapture(e.pointerId); });
     c.addEventListener('pointermove', (e) => {
       if (!drag) return;
       this.orbit.az -= (e.clientX - drag.x) * 0.008;
@@ -141,14 +145,16 @@ export class View3D {
     c.addEventListener('pointerup', () => { drag = null; });
     c.addEventListener('wheel', (e) => {
       e.preventDefault();
+      this.user_moved = true;
       this.orbit.dist = Math.max(0.3, Math.min(5, this.orbit.dist * Math.exp(e.deltaY * 0.001)));
       this.place_camera();
     }, { passive: false });
   }
 
   reset_view() {
-    Object.assign(this.orbit, { az: -0.9, el: 0.45, dist: 1.15 });
-    this.orbit.target.set(0.15, 0, 0.22);
+    this.user_moved = false;
+    Object.assign(this.orbit, { az: -0.5, el: 0.4, dist: 1.0 });
+    this.orbit.target.set(0.17, 0, 0.22);
     this.place_camera();
   }
 
@@ -221,15 +227,41 @@ export class View3D {
     points.forEach((p, i) => { arr[3 * i] = p[0]; arr[3 * i + 1] = p[1]; arr[3 * i + 2] = p[2]; });
     this.path_geom.setAttribute('position', new THREE.BufferAttribute(arr, 3));
     this.path_geom.setDrawRange(0, points.length);
+    // WebGL draws lines one pixel wide whatever the width: a thin tube makes the plan visible.
+    if (this.path_tube) { this.scene.remove(this.path_tube); this.path_tube.geometry.dispose(); this.path_tube = null; }
+    if (points.length >= 2) {
+      const path = new THREE.CurvePath();
+      for (let i = 1; i < points.length; i++) {
+        const a = new THREE.Vector3(...points[i - 1]), b = new THREE.Vector3(...points[i]);
+        if (a.distanceToSquared(b) > 1e-12) path.add(new THREE.LineCurve3(a, b));
+      }
+      if (path.curves.length) {
+        const tube = new THREE.TubeGeometry(path, Math.min(2000, Math.max(64, points.length * 2)), 0.0025, 6, false);
+        this.path_tube = new THREE.Mesh(tube, this.path_mat);
+        this.scene.add(this.path_tube);
+      }
+      if (!this.user_moved) this.frame_points(points);
+    }
     this.el.dataset.pathPoints = String(points.length);
     this.dirty = true;
+  }
+
+  /** Points the camera at the middle of `points` (until the user moves the view). */
+  frame_points(points) {
+    const box = new THREE.Box3().setFromPoints(points.map((p) => new THREE.Vector3(...p)));
+    const c = box.getCenter(new THREE.Vector3());
+    const size = box.getSize(new THREE.Vector3()).length();
+    // Halfway between the arm's middle and the path, close enough that a few centimetres show.
+    this.orbit.target.set(c.x * 0.75 + 0.04, c.y * 0.75, c.z * 0.75 + 0.05);
+    this.orbit.dist = Math.max(0.6, Math.min(1.4, 0.55 + size * 2));
+    this.place_camera();
   }
 
   set_waypoints(points) {
     if (!this.ok) return;
     for (const c of [...this.wp_group.children]) { this.wp_group.remove(c); c.geometry.dispose(); c.material.dispose(); }
     points.forEach((p, i) => {
-      const m = new THREE.Mesh(new THREE.SphereGeometry(0.012, 14, 10),
+      const m = new THREE.Mesh(new THREE.SphereGeometry(0.007, 14, 10),
         new THREE.MeshStandardMaterial({ color: i === 0 ? 0x0f5a28 : 0x1d7a3a, roughness: 0.4 }));
       m.position.set(p[0], p[1], p[2]);
       this.wp_group.add(m);
