@@ -270,9 +270,9 @@ void MotionEngine::note_estop() {
 }
 
 void MotionEngine::reset() {
-  if (last_.mode == rt::LoopMode::estop || last_.mode == rt::LoopMode::fault) {
-    push_command({rt::CommandType::reset, 0, 0, 0.0});
-  }
+  // Always sent: the loop ignores it unless in estop or fault, and the last measurement seen
+  // here may predate an estop the loop has already taken.
+  push_command({rt::CommandType::reset, 0, 0, 0.0});
 }
 
 void MotionEngine::finish_all(const std::string& reason) {

@@ -64,6 +64,8 @@ Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionReques
 
   // Plan with a margin; should the sampled trajectory still touch a limit, plan again with a
   // wider one rather than hand the loop a trajectory it cannot follow.
+  LimitReport worst;
+  Vec3 where = Vec3::Zero();
   for (double safety : {0.97, 0.9, 0.8}) {
     TimeScaler scaler(kinematics, limits, safety);
     scaler.set_refuse_slow_lines(true);
@@ -75,17 +77,22 @@ Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionReques
     if (report.peak_velocity_ratio <= 1.0 && report.peak_acceleration_ratio <= 1.0) {
       trajectory.path_length_m = rounded.path.length();
       trajectory.corners = rounded.corners;
-      trajectory.corner_deviation_m.clear();
-      for (const Vec3& corner : rounded.corners) {
-        double best = 1e9;
-        for (const Vec3& x : trajectory.x) best = std::min(best, (x - corner).norm());
-        trajectory.corner_deviation_m.push_back(best);
-      }
+      trajectory.corner_deviation_m = rounded.corner_deviation;
       return trajectory;
     }
+    worst = report;
+    where =
+        trajectory
+            .x[report.peak_acceleration_ratio > 1.0 ? report.acceleration_sample : report.velocity_sample];
   }
-  throw Error(ErrorKind::unprocessable, "limits_violated",
-              "no trajectory within the joint limits was found for these waypoints; lower the velocity");
+  std::ostringstream msg;
+  msg.precision(3);
+  msg << "no trajectory within the joint limits was found: near (" << where.x() << ", " << where.y() << ", "
+      << where.z() << ") joint "
+      << (worst.peak_acceleration_ratio > 1.0 ? worst.acceleration_joint : worst.velocity_joint) + 1
+      << " would reach " << std::max(worst.peak_acceleration_ratio, worst.peak_velocity_ratio)
+      << " times its limit; lower the velocity or move the waypoints away from the workspace boundary";
+  throw Error(ErrorKind::unprocessable, "limits_violated", msg.str());
 }
 
 Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& from, const JointArray& to,

@@ -12,6 +12,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr std::size_t kMinIntervalsPerPiece = 8;
+constexpr double kArcStepRad = 0.01;
 
 // Joint-space coefficients of one side of a grid point: qdd = a * s_ddot + b * s_dot^2.
 struct Side {
@@ -130,8 +131,13 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
 
   for (std::size_t p = 0; p < pieces.size(); ++p) {
     const PathPiece& piece = pieces[p];
+    // On arcs the joint accelerations turn with the curvature vector: at least one grid point
+    // every kArcStepRad of turn keeps the constraints between grid points.
+    const double step = piece.kind == PathPiece::Kind::arc
+                            ? std::min(max_grid_step_m, piece.radius * kArcStepRad)
+                            : max_grid_step_m;
     const auto n = std::max<std::size_t>(kMinIntervalsPerPiece,
-                                         static_cast<std::size_t>(std::ceil(piece.length / max_grid_step_m)));
+                                         static_cast<std::size_t>(std::ceil(piece.length / step)));
     for (std::size_t k = 0; k <= n; ++k) {
       const double local = piece.length * static_cast<double>(k) / static_cast<double>(n);
       if (k == 0 && p > 0) {
@@ -190,21 +196,63 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
     mvc[k] = a;
   }
 
-  std::vector<double> back(n);
-  back[n - 1] = mvc[n - 1];
-  for (std::size_t k = n - 1; k-- > 0;) {
-    const double ds = grid[k + 1].s - grid[k].s;
-    double lo, hi;
-    range(grid[k + 1], back[k + 1], lo, hi);
-    back[k] = std::min(mvc[k], back[k + 1] - 2.0 * ds * std::min(lo, 0.0));
-  }
-  std::vector<double> x(n);
-  x[0] = std::min(start_speed * start_speed, back[0]);
-  for (std::size_t k = 0; k + 1 < n; ++k) {
-    const double ds = grid[k + 1].s - grid[k].s;
-    double lo, hi;
-    range(grid[k], x[k], lo, hi);
-    x[k + 1] = std::max(0.0, std::min(back[k + 1], x[k] + 2.0 * ds * hi));
+  // Constant path acceleration on each interval must be feasible at both of its ends:
+  // iterate the end point a few times so a constraint that changes along the interval
+  // (entering or leaving an arc) is met on both sides.
+  std::vector<double> back(n), x(n);
+  for (int repair = 0; repair < 30; ++repair) {
+    back[n - 1] = mvc[n - 1];
+    for (std::size_t k = n - 1; k-- > 0;) {
+      const double ds = grid[k + 1].s - grid[k].s;
+      double lo1, hi1;
+      range(grid[k + 1], back[k + 1], lo1, hi1);
+      double u = std::min(lo1, 0.0);
+      double xk = std::min(mvc[k], back[k + 1] - 2.0 * ds * u);
+      for (int it = 0; it < 3; ++it) {
+        double lo0, hi0;
+        if (!range(grid[k], xk, lo0, hi0)) lo0 = 0.0;
+        u = std::min(std::max(lo0, lo1), 0.0);
+        xk = std::min(mvc[k], back[k + 1] - 2.0 * ds * u);
+      }
+      back[k] = std::max(0.0, xk);
+    }
+    x[0] = std::min(start_speed * start_speed, back[0]);
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+      const double ds = grid[k + 1].s - grid[k].s;
+      double lo0, hi0;
+      range(grid[k], x[k], lo0, hi0);
+      double next = std::max(0.0, std::min(back[k + 1], x[k] + 2.0 * ds * hi0));
+      for (int it = 0; it < 3; ++it) {
+        double lo1, hi1;
+        if (!range(grid[k + 1], next, lo1, hi1)) break;
+        const double u = std::min(hi0, hi1);
+        next = std::max(0.0, std::min(back[k + 1], x[k] + 2.0 * ds * u));
+      }
+      x[k + 1] = next;
+    }
+
+    // Where an interval's constant acceleration still breaks a limit at one of its ends
+    // (the limit curve bends between grid points), lower the limit curve there and plan again.
+    bool violated = false;
+    auto joint_ok = [&](const GridPoint& g, double xx, double u) {
+      auto side_ok = [&](const Side& side) {
+        for (Eigen::Index i = 0; i < 3; ++i) {
+          if (std::abs(side.a[i] * u + side.b[i] * xx) > amax[i] / safety_ * 0.999) return false;
+        }
+        return true;
+      };
+      return side_ok(g.right) && (!g.has_left || side_ok(g.left));
+    };
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+      const double ds = grid[k + 1].s - grid[k].s;
+      const double u = ds > 0.0 ? (x[k + 1] - x[k]) / (2.0 * ds) : 0.0;
+      if (!joint_ok(grid[k], x[k], u) || !joint_ok(grid[k + 1], x[k + 1], u)) {
+        violated = true;
+        mvc[k] = std::min(mvc[k], 0.9 * x[k]);
+        mvc[k + 1] = std::min(mvc[k + 1], 0.9 * x[k + 1]);
+      }
+    }
+    if (!violated) break;
   }
 
   out.s_.resize(n);

@@ -37,7 +37,16 @@ void prefault_stack() noexcept {
   asm volatile("" : : "r"(buffer) : "memory");  // keep the writes
 }
 
+thread_local bool t_in_loop = false;
+
 }  // namespace
+
+bool in_loop_thread() noexcept {
+  return t_in_loop;
+}
+void mark_loop_thread(bool in_loop) noexcept {
+  t_in_loop = in_loop;
+}
 
 RtThread::RtThread(ControlLoop& loop, double period_s, RtThreadOptions options)
     : loop_(loop), period_ns_(static_cast<int64_t>(std::llround(period_s * 1e9))), options_(options) {}
@@ -113,6 +122,7 @@ void* RtThread::entry(void* self) noexcept {
 void RtThread::run() noexcept {
   int64_t next = now_ns() + period_ns_;
   int32_t previous_compute = 0;
+  mark_loop_thread(true);
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     const timespec deadline = to_timespec(next);
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr) == EINTR) {

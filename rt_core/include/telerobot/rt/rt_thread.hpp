@@ -13,6 +13,11 @@
 
 namespace telerobot::rt {
 
+// True on the periodic thread once its loop runs (and in lockstep tests that set it): lets
+// tests and debug checks tell the real-time context apart. @note real-time safe.
+bool in_loop_thread() noexcept;
+void mark_loop_thread(bool in_loop) noexcept;
+
 struct RtThreadOptions {
   int priority = 80;  // SCHED_FIFO priority, 0 for a normal thread
   int cpu = -1;       // pin to this CPU, -1 for none

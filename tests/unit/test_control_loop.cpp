@@ -1,0 +1,208 @@
+// The control loop driven by synthetic time against an ideal servo: tracking, hold (RT5),
+// streaming, controlled stop, estop, reset and faults.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "telerobot/rt/control_loop.hpp"
+
+using namespace telerobot::rt;
+
+namespace {
+
+// An ideal velocity servo: the joint turns at exactly the commanded (quantised) velocity.
+class IdealServo : public ServoInterface {
+ public:
+  explicit IdealServo(const LoopConfig& c) : config_(c) {}
+  void read_counts(CountArray& counts) noexcept override {
+    for (std::size_t i = 0; i < kJoints; ++i) {
+      counts[i] =
+          std::llround(q[i] * static_cast<double>(config_.encoder_counts_per_rev) / (2.0 * std::numbers::pi));
+    }
+  }
+  void write_dac(const DacArray& codes) noexcept override {
+    const double scale = config_.dac_full_scale_rad_s / ((1 << (config_.dac_bits - 1)) - 1);
+    for (std::size_t i = 0; i < kJoints; ++i) v[i] = codes[i] * scale;
+    last_codes = codes;
+  }
+  void advance(double period_s) noexcept override {
+    for (std::size_t i = 0; i < kJoints; ++i) q[i] += v[i] * period_s;
+  }
+  JointArray q{0.0, 1.0, -1.5};
+  JointArray v{};
+  DacArray last_codes{};
+
+ private:
+  LoopConfig config_;
+};
+
+LoopConfig test_config() {
+  LoopConfig c;
+  c.kp_per_s = {100, 100, 100};
+  c.ki_per_s2 = {600, 600, 600};
+  c.q_min = {-2.6, -0.5, -2.6};
+  c.q_max = {2.6, 2.0, -0.17};
+  c.max_velocity = {1.5, 1.5, 1.5};
+  c.max_acceleration = {5, 5, 5};
+  return c;
+}
+
+struct Rig {
+  Rig()
+      : config(test_config()),
+        servo(config),
+        fifos(std::make_unique<LoopFifos>()),
+        loop(config, servo, *fifos) {
+    loop.initialise();
+  }
+  Measurement cycle() {
+    loop.cycle(CycleTiming{});
+    Measurement m;
+    last_ok = fifos->output.pop(m);
+    return m;
+  }
+  // A ramp on joint 1 at `velocity` rad/s for n samples, starting at the current setpoint.
+  void push_ramp(uint32_t tag, uint32_t first, uint32_t n, double velocity) {
+    for (uint32_t k = 0; k < n; ++k) {
+      Setpoint s;
+      s.q = start;
+      s.q[0] += velocity * config.period_s * (first + k);
+      s.qd = {velocity, 0, 0};
+      s.motion_tag = tag;
+      s.index = first + k;
+      ASSERT_TRUE(fifos->input.push(s));
+    }
+  }
+  LoopConfig config;
+  IdealServo servo;
+  std::unique_ptr<LoopFifos> fifos;
+  ControlLoop loop;
+  JointArray start{0.0, 1.0, -1.5};
+  bool last_ok = false;
+};
+
+}  // namespace
+
+TEST(ControlLoop, HoldsWhereTheArmIsBeforeAnyCommand) {
+  Rig rig;
+  for (int k = 0; k < 100; ++k) {
+    const Measurement m = rig.cycle();
+    EXPECT_EQ(m.mode, LoopMode::hold);
+  }
+  EXPECT_NEAR(rig.servo.q[1], 1.0, 1e-5);
+}
+
+TEST(ControlLoop, TracksAStartedMotionAndHoldsTheLastSetpointAfterIt) {
+  Rig rig;
+  rig.push_ramp(1, 0, 500, 0.5);
+  rig.fifos->command.push({CommandType::start, 1, 500, 0.001});
+  double worst = 0.0;
+  Measurement m;
+  for (int k = 0; k < 500; ++k) {
+    m = rig.cycle();
+    EXPECT_EQ(m.index, static_cast<uint32_t>(k));
+    worst = std::max(worst, std::abs(m.q_ref[0] - m.q[0]));
+  }
+  EXPECT_TRUE(m.flags & kMotionEnd);
+  EXPECT_EQ(m.mode, LoopMode::hold);
+  EXPECT_LT(worst, 2e-3);
+  for (int k = 0; k < 300; ++k) m = rig.cycle();
+  EXPECT_EQ(m.mode, LoopMode::hold);
+  EXPECT_NEAR(rig.servo.q[0], 0.5 * 0.499, 1e-4);  // RT5: stabilised at the last sample
+  EXPECT_EQ(rig.loop.underruns(), 0u);
+}
+
+TEST(ControlLoop, PicksUpANewCommandWithinOnePeriod) {
+  Rig rig;
+  rig.cycle();
+  rig.push_ramp(1, 0, 10, 0.5);
+  rig.fifos->command.push({CommandType::start, 1, 10, 0.001});
+  const Measurement m = rig.cycle();
+  EXPECT_EQ(m.mode, LoopMode::track);
+  EXPECT_EQ(m.index, 0u);
+}
+
+TEST(ControlLoop, StreamsAMotionLongerThanTheInputFifoWithoutAGap) {
+  Rig rig;
+  const uint32_t total = 3 * static_cast<uint32_t>(kInputCapacity);
+  uint32_t pushed = 0;
+  auto top_up = [&] {
+    uint32_t fresh = 0;
+    while (pushed < total && rig.fifos->input.write_available() > 0) {
+      rig.push_ramp(1, pushed, 1, 0.1);
+      ++pushed;
+      ++fresh;
+    }
+    if (fresh) rig.fifos->command.push({CommandType::start, 1, fresh, 0.001});
+  };
+  top_up();
+  uint32_t expected = 0;
+  for (uint32_t k = 0; k < total; ++k) {
+    const Measurement m = rig.cycle();
+    EXPECT_EQ(m.index, expected++);
+    if (k % 100 == 0) top_up();
+  }
+  EXPECT_EQ(rig.loop.underruns(), 0u);
+}
+
+TEST(ControlLoop, ControlledStopDeceleratesWithinLimitsAndHolds) {
+  Rig rig;
+  rig.push_ramp(1, 0, 2000, 1.0);
+  rig.fifos->command.push({CommandType::start, 1, 2000, 0.001});
+  for (int k = 0; k < 300; ++k) rig.cycle();
+  rig.fifos->command.push({CommandType::stop, 0, 0, 0.0});
+  double previous_v = 1.0, worst_decel = 0.0;
+  Measurement m;
+  int cycles = 0;
+  do {
+    m = rig.cycle();
+    worst_decel = std::max(worst_decel, (previous_v - m.qd_ref[0]) / 0.001);
+    previous_v = m.qd_ref[0];
+    ++cycles;
+  } while (m.mode == LoopMode::stopping && cycles < 1000);
+  EXPECT_EQ(m.mode, LoopMode::hold);
+  EXPECT_LE(worst_decel, 5.0 + 1e-9);
+  EXPECT_NEAR(cycles, 200, 2);  // 1 rad/s at 5 rad/s^2
+  // The rest of the stopped motion is discarded: it never resumes.
+  for (int k = 0; k < 100; ++k) m = rig.cycle();
+  EXPECT_EQ(m.mode, LoopMode::hold);
+}
+
+TEST(ControlLoop, EstopZeroesVelocityCommandsInTheNextCycleAndOnlyResetLeavesIt) {
+  Rig rig;
+  rig.push_ramp(1, 0, 2000, 1.0);
+  rig.fifos->command.push({CommandType::start, 1, 2000, 0.001});
+  for (int k = 0; k < 100; ++k) rig.cycle();
+  EXPECT_NE(rig.servo.last_codes[0], 0);
+  rig.fifos->estop_requests.fetch_add(1);
+  Measurement m = rig.cycle();
+  EXPECT_EQ(m.mode, LoopMode::estop);
+  EXPECT_EQ(rig.servo.last_codes, (DacArray{0, 0, 0}));
+  // A start does not leave estop.
+  rig.push_ramp(2, 0, 10, 0.1);
+  rig.fifos->command.push({CommandType::start, 2, 10, 0.001});
+  m = rig.cycle();
+  EXPECT_EQ(m.mode, LoopMode::estop);
+  rig.fifos->command.push({CommandType::reset, 0, 0, 0.0});
+  m = rig.cycle();
+  EXPECT_EQ(m.mode, LoopMode::hold);
+  EXPECT_NEAR(m.q_ref[0], m.q[0], 1e-12);  // holds where it stopped, no jump back
+}
+
+TEST(ControlLoop, FaultsAndZeroesCommandsOnAFollowingErrorBeyondTheLimit) {
+  Rig rig;
+  rig.cycle();
+  rig.servo.q[1] += 0.2;  // something pushed the joint away
+  const Measurement m = rig.cycle();
+  EXPECT_EQ(m.mode, LoopMode::fault);
+  EXPECT_EQ(rig.servo.last_codes, (DacArray{0, 0, 0}));
+}
+
+TEST(ControlLoop, CountsAnUnderrunAndHoldsWhenTheProducerIsLate) {
+  Rig rig;
+  rig.push_ramp(1, 0, 5, 0.1);
+  rig.fifos->command.push({CommandType::start, 1, 10, 0.001});
+  for (int k = 0; k < 8; ++k) rig.cycle();
+  EXPECT_EQ(rig.loop.underruns(), 3u);
+}

@@ -1,0 +1,159 @@
+// Lockstep runs of the whole motion core on the simulated arm: the paper's experiments,
+// determinism, stop and estop.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "telerobot/control/json_io.hpp"
+#include "telerobot/control/lockstep.hpp"
+#include "telerobot/error.hpp"
+#include "telerobot/planner/planners.hpp"
+
+using namespace telerobot;
+namespace fs = std::filesystem;
+
+namespace {
+
+arm::RobotConfig robot() {
+  return arm::RobotConfig::load(TELEROBOT_SOURCE_DIR "/config/robot.json");
+}
+
+planner::MotionRequest experiment(const std::string& name) {
+  std::ifstream in(std::string(TELEROBOT_SOURCE_DIR "/config/experiments/") + name);
+  return control::motion_request_from_json(control::json::parse(in), robot());
+}
+
+struct RunResult {
+  control::MotionInfo info;
+  std::string record;
+};
+
+RunResult run_motion(const planner::MotionRequest& request, double rtt_s, const std::string& dir) {
+  control::EngineOptions options;
+  options.records_dir = fs::temp_directory_path() / dir;
+  fs::remove_all(options.records_dir);
+  options.operator_rtt_s = rtt_s;
+  control::LockstepSystem system(robot(), options, robot().home);
+  RunResult r;
+  r.info = system.run(request);
+  std::ifstream in(*system.engine().record_path(r.info.id));
+  std::stringstream text;
+  text << in.rdbuf();
+  r.record = text.str();
+  fs::remove_all(options.records_dir);
+  return r;
+}
+
+}  // namespace
+
+TEST(Lockstep, PaperHighLevelExperimentMeetsThePapersFigures) {
+  const RunResult r = run_motion(experiment("paper-high.json"), 0.0, "telerobot-test-high");
+  ASSERT_EQ(r.info.status, control::MotionStatus::done) << r.info.message;
+  const auto& s = *r.info.summary;
+  EXPECT_LE(s.completion_time_s, 16.0);
+  EXPECT_LE(s.max_tracking_error_m, 0.5e-3);
+  EXPECT_LE(s.max_contour_error_m, 0.3e-3);
+  EXPECT_LE(s.max_corner_deviation_m, 0.002);
+  EXPECT_GT(s.max_corner_deviation_m, 0.0015);  // the corners really are rounded
+  EXPECT_LE(s.peak_joint_acceleration_ratio, 1.0);
+  EXPECT_LE(s.peak_speed_m_s, 1.005 * 0.03);
+  EXPECT_GE(s.peak_speed_m_s, 0.99 * 0.03);
+}
+
+TEST(Lockstep, SameRequestGivesAByteIdenticalRecord) {
+  const auto request = experiment("paper-high.json");
+  const RunResult a = run_motion(request, 0.0, "telerobot-test-det-a");
+  const RunResult b = run_motion(request, 0.0, "telerobot-test-det-b");
+  EXPECT_GT(a.record.size(), 1000000u);
+  EXPECT_TRUE(a.record == b.record);
+}
+
+TEST(Lockstep, RecordHasOneRowPerCycleWithContiguousCycles) {
+  const RunResult r = run_motion(experiment("paper-high.json"), 0.0, "telerobot-test-rows");
+  std::istringstream in(r.record);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line.rfind("cycle,t,phase,q_ref_1", 0), 0u);
+  long previous = -1, rows = 0;
+  while (std::getline(in, line)) {
+    const long cycle = std::stol(line.substr(0, line.find(',')));
+    if (previous >= 0) {
+      ASSERT_EQ(cycle, previous + 1);
+    }
+    previous = cycle;
+    ++rows;
+  }
+  EXPECT_GT(rows, static_cast<long>(r.info.summary->samples));
+}
+
+TEST(Lockstep, PaperLowMoveAndWaitStopsAfterEveryIncrement) {
+  const RunResult r = run_motion(experiment("paper-low.json"), 0.350, "telerobot-test-low");
+  ASSERT_EQ(r.info.status, control::MotionStatus::done) << r.info.message;
+  const auto& s = *r.info.summary;
+  EXPECT_EQ(s.increments, (std::vector<int>{14, 17, 15}));
+  EXPECT_EQ(s.stops, 43);  // 46 increments: rests after all but the two corners and the end
+  EXPECT_GT(s.completion_time_s, 23.8 + 45 * 0.35);
+  EXPECT_LE(s.max_tracking_error_m, 0.5e-3);
+}
+
+TEST(Lockstep, PaperLowBlendKeepsMovingInsideLegs) {
+  const RunResult r = run_motion(experiment("paper-low-blend.json"), 0.350, "telerobot-test-blend");
+  ASSERT_EQ(r.info.status, control::MotionStatus::done) << r.info.message;
+  const auto& s = *r.info.summary;
+  EXPECT_EQ(s.increments, (std::vector<int>{14, 17, 15}));
+  EXPECT_EQ(s.stops, 0);
+  EXPECT_LE(s.completion_time_s, 24.5);
+  EXPECT_LE(s.peak_joint_acceleration_ratio, 1.0);
+}
+
+TEST(Lockstep, StopDeceleratesWithinLimitsAndEndsTheMotionStopped) {
+  control::EngineOptions options;
+  options.records_dir = fs::temp_directory_path() / "telerobot-test-stop";
+  control::LockstepSystem system(robot(), options, robot().home);
+  auto request = experiment("paper-high.json");
+  request.velocity_m_s = 0.2;
+  system.step();
+  const auto info =
+      system.engine().start_motion(request, system.engine().plan(request, system.engine().hold_position()));
+  for (int k = 0; k < 1800; ++k) system.step();
+  system.engine().stop();
+  planner::Trajectory reference;
+  reference.period_s = system.period_s();
+  control::PumpOutput out;
+  for (int k = 0; k < 2000 && system.engine().busy(); ++k) {
+    system.step(&out);
+    for (const auto& s : out.telemetry) reference.q.push_back(s.q_ref);
+    out.telemetry.clear();
+  }
+  EXPECT_FALSE(system.engine().busy());
+  EXPECT_EQ(system.engine().motion(info.id)->status, control::MotionStatus::stopped);
+  const auto report = planner::check_limits(reference, planner::robot_limits(robot()));
+  EXPECT_LE(report.peak_acceleration_ratio, 1.0 + 1e-6);
+  fs::remove_all(options.records_dir);
+}
+
+TEST(Lockstep, EstopZeroesTheVelocityCommandInTheNextCycle) {
+  control::EngineOptions options;
+  options.records_dir = fs::temp_directory_path() / "telerobot-test-estop";
+  control::LockstepSystem system(robot(), options, robot().home);
+  const auto request = experiment("paper-high.json");
+  system.step();
+  system.engine().start_motion(request, system.engine().plan(request, system.engine().hold_position()));
+  for (int k = 0; k < 500; ++k) system.step();
+  EXPECT_GT(system.arm().velocity_command()[1] * system.arm().velocity_command()[1] +
+                system.arm().velocity_command()[2] * system.arm().velocity_command()[2],
+            0.0);
+  system.engine().estop();
+  system.loop().cycle(rt::CycleTiming{});  // the very next period
+  EXPECT_EQ(system.loop().mode(), rt::LoopMode::estop);
+  for (double v : system.arm().velocity_command()) EXPECT_EQ(v, 0.0);
+  EXPECT_THROW(
+      system.engine().start_motion(request, system.engine().plan(request, system.engine().hold_position())),
+      Error);
+  system.engine().reset();
+  for (int k = 0; k < 5; ++k) system.step();
+  EXPECT_EQ(system.loop().mode(), rt::LoopMode::hold);
+  fs::remove_all(options.records_dir);
+}
