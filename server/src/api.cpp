@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "json_body.hpp"
 #include "live_watchdog.hpp"
@@ -267,10 +268,17 @@ ApiResponse Api::route_api(const ApiRequest& req, std::string_view path) {
     const Principal who = authenticate(req, true);
     command_gate(who, true);
     body_json(req, true);
-    if (path == "/api/v1/stop")
+    if (path == "/api/v1/stop") {
       controller_.stop();
-    else
+    } else {
       controller_.reset();
+      // The loop leaves estop at its next cycle; answer with the state that shows it.
+      for (int i = 0; i < 40; ++i) {
+        const auto c = controller_.state().controller;
+        if (c != control::ControllerState::estop && c != control::ControllerState::fault) break;
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
+      }
+    }
     return json_response(200, state_json());
   }
   if (path == "/api/v1/estop") {
@@ -280,6 +288,9 @@ ApiResponse Api::route_api(const ApiRequest& req, std::string_view path) {
     const uint64_t cycle = controller_.state().cycle;
     controller_.estop();
     spdlog::warn("estop by {}", who.identity);
+    // The loop takes it at its next cycle; answer with the state that shows it.
+    for (int i = 0; i < 40 && controller_.state().controller != control::ControllerState::estop; ++i)
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
     json j = state_json();
     j["requested_at_cycle"] = cycle;
     return json_response(200, j);

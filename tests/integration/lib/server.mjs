@@ -1,0 +1,148 @@
+// Starts a real telerobotd on an ephemeral port with a temporary data dir and config.
+import { spawn } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import https from 'node:https';
+import { once } from 'node:events';
+import WebSocket from 'ws';
+
+export const SOURCE_DIR = process.env.TELEROBOT_SOURCE_DIR ?? path.resolve(import.meta.dirname, '../../..');
+export const TELEROBOTD = process.env.TELEROBOTD ?? path.join(SOURCE_DIR, 'build/bin/telerobotd');
+export const TELEROBOTCTL = process.env.TELEROBOTCTL ?? path.join(SOURCE_DIR, 'build/bin/telerobotctl');
+
+export const TOKENS = {
+  operator: 'op-token-0123456789abcdef',
+  observer: 'ob-token-0123456789abcdef',
+  alice: 'alice-token-0123456789abcdef',
+  bob: 'bob-token-0123456789abcdef',
+};
+
+function deepMerge(a, b) {
+  for (const [k, v] of Object.entries(b ?? {})) {
+    if (v && typeof v === 'object' && !Array.isArray(v)) a[k] = deepMerge(a[k] ?? {}, v);
+    else a[k] = v;
+  }
+  return a;
+}
+
+export async function startServer({ config = {}, env = {} } = {}) {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'telerobot-it-'));
+  fs.mkdirSync(path.join(dir, 'config'));
+  const tokenFile = path.join(dir, 'tokens.json');
+  fs.writeFileSync(tokenFile, JSON.stringify({
+    tokens: [
+      { identity: 'alice', role: 'operator', token: TOKENS.alice },
+      { identity: 'bob', role: 'operator', token: TOKENS.bob },
+    ],
+  }));
+  const base = JSON.parse(fs.readFileSync(path.join(SOURCE_DIR, 'config/telerobot.json'), 'utf8'));
+  deepMerge(base, {
+    paths: { robot_config: path.join(SOURCE_DIR, 'config/robot.json'), web_root: path.join(SOURCE_DIR, 'web') },
+    auth: { token_file: tokenFile },
+    realtime: { priority: 0 },
+  });
+  deepMerge(base, config);
+  const configFile = path.join(dir, 'config', 'telerobot.json');
+  fs.writeFileSync(configFile, JSON.stringify(base, null, 2));
+  const dataDir = path.join(dir, 'data');
+  const proc = spawn(TELEROBOTD, ['--config', configFile, '--port', '0', '--data-dir', dataDir], {
+    env: { ...process.env, TELEROBOT_OPERATOR_TOKEN: TOKENS.operator, TELEROBOT_OBSERVER_TOKEN: TOKENS.observer, ...env },
+    stdio: ['ignore', 'pipe', 'pipe'],
+  });
+  let stdout = '';
+  let stderr = '';
+  proc.stderr.on('data', (d) => { stderr += d; });
+  const ready = new Promise((resolve, reject) => {
+    proc.stdout.on('data', (d) => {
+      stdout += d;
+      const m = stdout.match(/^listening on (https:\/\/[^\s]+)$/m);
+      if (m && /^ca: .*$/m.test(stdout)) resolve(m[1]);
+    });
+    proc.on('exit', (code) => reject(new Error(`telerobotd exited ${code}: ${stderr}`)));
+    setTimeout(() => reject(new Error(`telerobotd did not start: ${stdout} ${stderr}`)), 20000);
+  });
+  const url = await ready;
+  const caPath = stdout.match(/^ca: (.*)$/m)[1];
+  const ca = fs.readFileSync(caPath);
+  const port = Number(new URL(url).port);
+  const server = {
+    url, port, ca, caPath, dir, dataDir, proc,
+    stdout: () => stdout, stderr: () => stderr,
+    async stop() {
+      if (proc.exitCode !== null) return proc.exitCode;
+      proc.kill('SIGTERM');
+      const [code] = await once(proc, 'exit');
+      fs.rmSync(dir, { recursive: true, force: true });
+      return code;
+    },
+  };
+  return server;
+}
+
+// One HTTPS request; resolves {status, headers, body, json}.
+export function api(server, method, p, { token, body, headers = {}, raw } = {}) {
+  return new Promise((resolve, reject) => {
+    const h = { ...headers };
+    if (token) h.authorization = `Bearer ${token}`;
+    let data;
+    if (raw !== undefined) data = Buffer.from(raw);
+    else if (body !== undefined) data = Buffer.from(JSON.stringify(body));
+    if (data) { h['content-type'] ??= 'application/json'; h['content-length'] = data.length; }
+    const req = https.request({ host: '127.0.0.1', port: server.port, method, path: p, headers: h, ca: server.ca, agent: false }, (res) => {
+      const chunks = [];
+      res.on('data', (c) => chunks.push(c));
+      res.on('end', () => {
+        const text = Buffer.concat(chunks).toString('utf8');
+        let json;
+        try { json = JSON.parse(text); } catch { json = undefined; }
+        resolve({ status: res.statusCode, headers: res.headers, body: text, json });
+      });
+    });
+    req.on('error', reject);
+    if (data) req.write(data);
+    req.end();
+  });
+}
+
+// A stream client that records every message it receives.
+export function openStream(server, { token, cookie, origin, rate } = {}) {
+  const headers = {};
+  if (token) headers.authorization = `Bearer ${token}`;
+  if (cookie) headers.cookie = cookie;
+  const ws = new WebSocket(`wss://127.0.0.1:${server.port}/api/v1/stream`, { ca: server.ca, headers, origin, maxPayload: 64 * 1024 * 1024 });
+  const messages = [];
+  const waiters = [];
+  ws.on('message', (data) => {
+    const m = JSON.parse(data.toString());
+    messages.push(m);
+    for (const w of [...waiters]) if (w.pred(m)) { waiters.splice(waiters.indexOf(w), 1); w.resolve(m); }
+  });
+  const opened = new Promise((resolve, reject) => {
+    ws.once('open', resolve);
+    ws.once('unexpected-response', (_req, res) => {
+      let body = '';
+      res.on('data', (d) => { body += d; });
+      res.on('end', () => reject(Object.assign(new Error(`upgrade refused: ${res.statusCode}`), { status: res.statusCode, body })));
+    });
+    ws.once('error', reject);
+  });
+  return {
+    ws, messages, opened,
+    send: (m) => ws.send(JSON.stringify(m)),
+    waitFor(pred, timeoutMs = 10000) {
+      const found = messages.find(pred);
+      if (found) return Promise.resolve(found);
+      return new Promise((resolve, reject) => {
+        const w = { pred, resolve };
+        waiters.push(w);
+        setTimeout(() => { const i = waiters.indexOf(w); if (i >= 0) { waiters.splice(i, 1); reject(new Error('timed out waiting for a stream message')); } }, timeoutMs);
+      });
+    },
+    close: () => ws.close(),
+  };
+}
+
+export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+export const PAPER_PATH = [[0.227, 0.034, 0.360], [0.318, 0.067, 0.255], [0.280, -0.100, 0.300], [0.227, 0.034, 0.360]];
