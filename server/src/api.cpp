@@ -285,7 +285,8 @@ ApiResponse Api::route_api(const ApiRequest& req, std::string_view path) {
     if (m != "POST") method_not_allowed("POST");
     // Anyone who may operate may always stop the robot: no lock, no rate limit, body ignored.
     const Principal who = authenticate(req, true);
-    const uint64_t cycle = controller_.state().cycle;
+    // The loop's own cycle counter (state().cycle lags by the publisher's batch).
+    const uint64_t cycle = controller_.metrics().cycles;
     controller_.estop();
     spdlog::warn("estop by {}", who.identity);
     // The loop takes it at its next cycle; answer with the state that shows it.
