@@ -176,14 +176,27 @@ void HttpSession::send_error_and_close(int status, const std::string& code, cons
   r.status = status;
   r.body = error_json(code, message);
   ctx_.metrics.count_request(status);
+  drain_ = true;
   send(std::move(r), false);
 }
 
 void HttpSession::on_write(bool close, beast::error_code ec, std::size_t) {
   response_.reset();
   if (ec) return fail(ec, "write");
+  if (close && drain_) return do_drain();
   if (close) return do_close();
   do_read();
+}
+
+// A refused request may still be arriving (a body over the limit): reading it away for a
+// moment lets the client read our answer instead of a connection reset.
+void HttpSession::do_drain() {
+  if (drained_ == 0) beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(2));
+  stream_.async_read_some(net::buffer(scratch_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+    self->drained_ += n;
+    if (ec || self->drained_ > 1024 * 1024) return self->do_close();
+    self->do_drain();
+  });
 }
 
 void HttpSession::do_close() {

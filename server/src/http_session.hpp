@@ -4,6 +4,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/ssl.hpp>
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
@@ -32,6 +33,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void on_write(bool close, boost::beast::error_code ec, std::size_t bytes);
   void send_error_and_close(int status, const std::string& code, const std::string& message);
   void do_close();
+  void do_drain();
 
   Stream stream_;
   ServerContext& ctx_;
@@ -40,6 +42,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   boost::beast::flat_buffer buffer_;
   std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
   std::shared_ptr<void> response_;  // keeps the message alive during the write
+  bool drain_ = false;              // read and discard what the peer still sends before closing
+  std::size_t drained_ = 0;
+  std::array<char, 16 * 1024> scratch_{};
 };
 
 }  // namespace telerobot::server
