@@ -1,0 +1,22 @@
+# Integration tests (issue 3): a real telerobotd over TLS on loopback, driven by Node's test
+# runner (https, ws), curl and telerobotctl. Needs `npm ci` in this directory first
+# (scripts/setup.sh does it).
+find_program(TELEROBOT_NODE_EXE node)
+if(NOT TELEROBOT_NODE_EXE OR NOT TARGET telerobotd OR NOT TARGET telerobotctl)
+  message(STATUS "integration tests skipped: need node, telerobotd and telerobotctl")
+  return()
+endif()
+
+add_test(NAME integration_npm_deps
+  COMMAND sh -c "test -d node_modules/ws && test -d node_modules/ajv || { echo 'run: npm ci --prefix tests/integration'; exit 1; }"
+  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(integration_npm_deps PROPERTIES FIXTURES_SETUP telerobot_npm LABELS integration)
+
+foreach(suite routes bad_input motion stream limits)
+  add_test(NAME integration_${suite}
+    COMMAND ${TELEROBOT_NODE_EXE} --test --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/${suite}.test.mjs
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(integration_${suite} PROPERTIES
+    LABELS integration TIMEOUT 240 RESOURCE_LOCK telerobotd FIXTURES_REQUIRED telerobot_npm
+    ENVIRONMENT "TELEROBOTD=$<TARGET_FILE:telerobotd>;TELEROBOTCTL=$<TARGET_FILE:telerobotctl>;TELEROBOT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endforeach()

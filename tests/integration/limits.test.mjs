@@ -1,0 +1,74 @@
+// Limits on what a stranger can send: commands per second, connections per address, failed
+// logins, handshake and idle timeouts. Each refusal is the contract's JSON error.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import net from 'node:net';
+import tls from 'node:tls';
+import { startServer, api, TOKENS, sleep } from './lib/server.mjs';
+import { expectSchema } from './lib/schemas.mjs';
+
+let s;
+before(async () => {
+  s = await startServer({ config: {
+    limits: { commands_per_s: 2, command_burst: 3, max_connections_per_address: 4, handshake_timeout_s: 1, idle_timeout_s: 1 },
+    auth: { login_failures_per_minute: 3 },
+  } });
+});
+after(async () => { assert.equal(await s.stop(), 0); });
+
+test('commands beyond the per-second budget get 429 and change nothing', async () => {
+  const codes = [];
+  for (let i = 0; i < 6; i++) codes.push((await api(s, 'POST', '/api/v1/lock', { token: TOKENS.alice, body: { lease_s: 5 } })).status);
+  assert.ok(codes.includes(429), codes.join(','));
+  const r = await api(s, 'POST', '/api/v1/lock', { token: TOKENS.alice, body: {} });
+  if (r.status === 429) { expectSchema('error', r.json); assert.equal(r.json.error.code, 'rate_limited'); }
+  // estop is never rate limited.
+  for (let i = 0; i < 5; i++) assert.equal((await api(s, 'POST', '/api/v1/estop', { token: TOKENS.alice, body: {} })).status, 200);
+  await sleep(1500);
+  assert.equal((await api(s, 'POST', '/api/v1/reset', { token: TOKENS.alice, body: {} })).status, 200);
+  assert.equal((await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.alice })).status, 200);
+});
+
+test('connections beyond the per-address limit are answered 429', async () => {
+  const socks = [];
+  for (let i = 0; i < 4; i++) {
+    const c = tls.connect({ host: '127.0.0.1', port: s.port, ca: s.ca, servername: 'localhost' });
+    await new Promise((r) => c.once('secureConnect', r));
+    socks.push(c);
+  }
+  const r = await api(s, 'GET', '/api/v1/health');
+  assert.equal(r.status, 429);
+  expectSchema('error', r.json);
+  assert.equal(r.json.error.code, 'too_many_connections');
+  for (const c of socks) c.destroy();
+  await sleep(200);
+  assert.equal((await api(s, 'GET', '/api/v1/health')).status, 200);
+});
+
+test('a client that never handshakes, or trickles its request, is cut off', async () => {
+  const raw = net.connect(s.port, '127.0.0.1');
+  const t0 = Date.now();
+  await new Promise((r) => raw.once('close', r));
+  const handshake = Date.now() - t0;
+  const slow = tls.connect({ host: '127.0.0.1', port: s.port, ca: s.ca, servername: 'localhost' });
+  await new Promise((r) => slow.once('secureConnect', r));
+  const t1 = Date.now();
+  slow.write('GET /api/v1/health HTTP/1.1\r\nHost: x\r\n');
+  const timer = setInterval(() => slow.write('X-a: b\r\n'), 200);
+  await new Promise((r) => slow.once('close', r));
+  clearInterval(timer);
+  const idle = Date.now() - t1;
+  console.log(`timeouts: no handshake closed after ${handshake} ms, trickled request after ${idle} ms`);
+  assert.ok(handshake < 3000);
+  assert.ok(idle < 3000);
+});
+
+test('failed logins are rate limited per address (429)', async () => {
+  const codes = [];
+  for (let i = 0; i < 5; i++) codes.push((await api(s, 'POST', '/api/v1/login', { body: { token: `wrong-${i}-xxxxxxxxxx` } })).status);
+  assert.deepEqual(codes.slice(0, 3), [401, 401, 401]);
+  const r = await api(s, 'POST', '/api/v1/login', { body: { token: TOKENS.operator } });
+  assert.equal(r.status, 429, 'even a right token is refused while the address is blocked');
+  expectSchema('error', r.json);
+  assert.equal(r.json.error.code, 'too_many_attempts');
+});

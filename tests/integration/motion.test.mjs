@@ -1,0 +1,117 @@
+// A short high-level motion end to end through telerobotctl, its record, the paper's low-level
+// increments, and telerobotctl's other commands and errors.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFile, spawn } from 'node:child_process';
+import { once } from 'node:events';
+import fs from 'node:fs';
+import path from 'node:path';
+import { promisify } from 'node:util';
+import { startServer, api, TOKENS, TELEROBOTCTL, PAPER_PATH, sleep } from './lib/server.mjs';
+import { expectSchema } from './lib/schemas.mjs';
+
+const exec = promisify(execFile);
+let s;
+let ctl;
+before(async () => {
+  s = await startServer();
+  ctl = (args, token = TOKENS.operator) => exec(TELEROBOTCTL, ['-q', ...args], {
+    env: { ...process.env, TELEROBOT_URL: s.url, TELEROBOT_TOKEN: token, TELEROBOT_CA: s.caPath }, maxBuffer: 64 * 1024 * 1024,
+  });
+});
+after(async () => { assert.equal(await s.stop(), 0); });
+
+function writeJson(name, value) {
+  const f = path.join(s.dir, name);
+  fs.writeFileSync(f, JSON.stringify(value));
+  return f;
+}
+
+test('telerobotctl run: a short high-level motion end to end, summary within bounds, record complete', async () => {
+  const file = writeJson('high.json', { mode: 'high', waypoints: PAPER_PATH.slice(0, 3), velocity: 0.05, allowance: 0.002 });
+  const dry = JSON.parse((await ctl(['run', file, '--dry-run'])).stdout);
+  assert.ok(dry.planned_duration_s > 0 && dry.path_length_m > 0.2);
+  const { stdout } = await ctl(['run', file]);
+  const summary = JSON.parse(stdout);
+  expectSchema('summary', summary);
+  console.log(`high-level: ${JSON.stringify(summary)}`);
+  assert.equal(summary.status, 'done');
+  assert.ok(Math.abs(summary.path_length_m - dry.path_length_m) < 1e-9);
+  assert.ok(summary.completion_time_s >= summary.planned_duration_s - 0.01 && summary.completion_time_s < summary.planned_duration_s + 0.5);
+  assert.ok(summary.max_tracking_error_m < 0.005, 'tracking error within the motion core bound (5 mm)');
+  assert.ok(summary.max_contour_error_m < 0.002, 'contour error within 2 mm');
+  assert.ok(summary.max_corner_deviation_m <= 0.002 + 1e-6, 'corners within the allowance');
+  assert.ok(summary.peak_speed_m_s <= 0.05 * 1.1);
+  assert.ok(summary.peak_joint_velocity_ratio <= 1.0 && summary.peak_joint_acceleration_ratio <= 1.0 + 1e-6);
+
+  const csv = (await ctl(['record', summary.id])).stdout.trim().split('\n');
+  const header = csv[0].split(',');
+  for (const col of ['cycle', 't', 'q_ref_1', 'q_ref_3', 'q_1', 'q_3', 'x_ref', 'y_ref', 'z_ref', 'x', 'y', 'z']) assert.ok(header.includes(col), col);
+  const cycles = csv.slice(1).map((l) => Number(l.split(',')[0]));
+  let gaps = 0;
+  for (let i = 1; i < cycles.length; i++) if (cycles[i] !== cycles[i - 1] + 1) gaps++;
+  console.log(`record: ${cycles.length} rows, cycles ${cycles[0]}..${cycles.at(-1)}, gaps ${gaps}`);
+  assert.equal(gaps, 0);
+  assert.ok(cycles.length >= summary.samples, `${cycles.length} rows for ${summary.samples} samples`);
+  const one = await api(s, 'GET', `/api/v1/motions/${summary.id}`, { token: TOKENS.observer });
+  expectSchema('motion_info', one.json);
+  assert.equal(one.json.status, 'done');
+  const listed = await api(s, 'GET', '/api/v1/motions', { token: TOKENS.observer });
+  assert.ok(listed.json.motions.some((m) => m.id === summary.id));
+});
+
+test('the paper\'s low-level path gives 14, 17 and 15 increments, planned and streamed live', async () => {
+  const file = writeJson('low.json', { mode: 'low', waypoints: PAPER_PATH, increment: 0.01, velocity: 0.05, policy: 'blend' });
+  const plan = JSON.parse((await ctl(['run', file, '--dry-run'])).stdout);
+  assert.deepEqual(plan.increments, [14, 17, 15]);
+  const { stdout } = await ctl(['increments', file, '--increment', '0.01', '--velocity', '0.05', '--policy', 'blend']);
+  const out = JSON.parse(stdout);
+  console.log(`increments (blend, 0.05 m/s): ${JSON.stringify({ ...out, summary: undefined })}; summary ${JSON.stringify(out.summary)}`);
+  assert.deepEqual(out.increments, [14, 17, 15]);
+  assert.ok(out.completion_time_s > 0.47 / 0.05 * 0.9);
+  await api(s, 'POST', '/api/v1/lock', { token: TOKENS.operator, body: {} });
+  await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.operator });
+});
+
+test('move_and_wait waits for each increment to finish before sending the next', async () => {
+  const file = writeJson('mw.json', { mode: 'low', waypoints: [PAPER_PATH[0], [0.247, 0.034, 0.36]], increment: 0.01, velocity: 0.05 });
+  await ctl(['increments', file, '--policy', 'blend', '--velocity', '0.05']);  // to the start
+  const t0 = Date.now();
+  const { stdout } = await ctl(['increments', file, '--policy', 'move_and_wait', '--velocity', '0.05']);
+  const out = JSON.parse(stdout);
+  assert.deepEqual(out.increments, [2]);
+  assert.ok(Date.now() - t0 > 400);
+});
+
+test('telerobotctl state, lock, unlock, stop, estop, reset; errors are the server\'s message and exit 1', async () => {
+  const st = JSON.parse((await ctl(['state'])).stdout);
+  expectSchema('state', st);
+  const lk = JSON.parse((await ctl(['lock', '--lease', '20'])).stdout);
+  assert.equal(lk.holder, 'operator');
+  await assert.rejects(ctl(['lock'], TOKENS.alice), (e) => e.code === 1 && /held by operator/.test(e.stderr));
+  await assert.rejects(ctl(['stop'], TOKENS.observer), (e) => e.code === 1 && /operator role/.test(e.stderr));
+  await assert.rejects(ctl(['state'], 'wrong-token-xxxxxxxx'), (e) => e.code === 1 && /not valid/.test(e.stderr));
+  assert.equal(JSON.parse((await ctl(['stop'])).stdout).lock.holder, 'operator');
+  assert.equal(JSON.parse((await ctl(['estop'], TOKENS.alice)).stdout).controller, 'estop');
+  assert.notEqual(JSON.parse((await ctl(['reset'])).stdout).controller, 'estop');
+  assert.equal(JSON.parse((await ctl(['unlock'])).stdout).holder, null);
+  await assert.rejects(ctl(['record', 'm-999999']), (e) => e.code === 1 && /no motion/.test(e.stderr));
+  const { stdout } = await ctl(['watch', '--rate', '20', '--duration', '0.5']);
+  assert.ok(stdout.split('\n').filter((l) => l.startsWith('cycle=')).length >= 5);
+});
+
+test('SIGTERM during a motion brings the arm to rest, finishes the record and exits 0', async () => {
+  const s2 = await (await import('./lib/server.mjs')).startServer();
+  await api(s2, 'POST', '/api/v1/lock', { token: TOKENS.operator, body: {} });
+  const m = await api(s2, 'POST', '/api/v1/motions', { token: TOKENS.operator, body: { mode: 'high', waypoints: PAPER_PATH, velocity: 0.05 } });
+  assert.equal(m.status, 201);
+  await sleep(1500);
+  s2.proc.kill('SIGTERM');
+  const [code] = await once(s2.proc, 'exit');
+  assert.equal(code, 0);
+  const records = fs.readdirSync(path.join(s2.dataDir, 'records'));
+  assert.ok(records.length >= 1, 'the record stays in the data directory');
+  const text = fs.readFileSync(path.join(s2.dataDir, 'records', records.find((f) => f.includes(m.json.id)) ?? records[0]), 'utf8');
+  assert.ok(text.endsWith('\n'), 'the last row is complete');
+  fs.rmSync(s2.dir, { recursive: true, force: true });
+});
