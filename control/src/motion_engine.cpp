@@ -1,5 +1,7 @@
 #include "telerobot/control/motion_engine.hpp"
 
+#include "active_motion.hpp"
+
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
@@ -10,8 +12,6 @@
 
 namespace telerobot::control {
 namespace {
-
-constexpr double kMaxIncrementM = 0.1;
 
 std::vector<rt::Setpoint> to_setpoints(const planner::Trajectory& t, uint32_t tag, std::size_t first_index) {
   std::vector<rt::Setpoint> out(t.size());
@@ -26,50 +26,16 @@ std::vector<rt::Setpoint> to_setpoints(const planner::Trajectory& t, uint32_t ta
 
 }  // namespace
 
-struct MotionEngine::Active {
-  Active(double period, planner::JointLimits limits) : summary(period, limits) {}
-  MotionInfo info;
-  uint32_t tag = 0;
-  bool live = false;                  // samples after the approach come from the live planner
-  std::vector<rt::Setpoint> samples;  // precomputed: approach (+ the motion in high mode)
-  std::size_t main_start = 0;         // first index of the motion proper
-  std::size_t pushed = 0;             // samples pushed into FIFO_INPUT
-  std::optional<planner::LivePlanner> live_planner;
-  std::optional<planner::LiveSample> tail;  // held back until its successor gives its velocity
-  std::unique_ptr<SimulatedOperator> op;
-  std::deque<std::pair<uint64_t, uint64_t>> done_at;  // (stream index, seq)
-  std::vector<int> increments;
-  std::vector<Vec3> waypoints;
-  std::vector<double> corner_deviation;
-  std::unique_ptr<RecordWriter> record;
-  SummaryAccumulator summary;
-  bool started = false;
-  uint64_t start_cycle = 0;
-  bool main_begun = false;
-  int64_t last_index = -1;
-  bool samples_done = false;
-  uint64_t samples_done_cycle = 0;
-  std::size_t settled_cycles = 0;  // summary cycles when the arm last came to rest at the end
-  bool settled = false;
-  uint64_t last_activity_cycle = 0;
-  uint64_t last_seq = 0;
-  uint64_t done_seq = 0;
-  bool stopping = false;
-  std::string stop_message;
-  Vec3 last_target = Vec3::Zero();
-};
-
 MotionEngine::MotionEngine(const arm::RobotConfig& robot, rt::LoopFifos& fifos, EngineOptions options,
                            const JointArray& initial_q)
     : robot_(robot),
       kinematics_(robot),
       fifos_(fifos),
       options_(std::move(options)),
-      limits_(planner::robot_limits(robot)) {
+      limits_(planner::robot_limits(robot)),
+      history_(options_.records_dir, options_.record_retention) {
   last_.q = initial_q;
   last_.q_ref = initial_q;
-  std::filesystem::create_directories(options_.records_dir);
-  load_history();
 }
 
 MotionEngine::~MotionEngine() = default;
@@ -136,9 +102,7 @@ void MotionEngine::require_can_start() const {
 
 MotionEngine::Active& MotionEngine::open_motion(planner::Mode mode, planner::Policy policy, PlanResult plan) {
   auto motion = std::make_unique<Active>(robot_.control_period_s, limits_);
-  char id[32];
-  std::snprintf(id, sizeof id, "m-%06llu", static_cast<unsigned long long>(next_id_));
-  motion->info.id = id;
+  motion->info.id = history_.next_id();
   motion->info.mode = mode;
   motion->info.policy = policy;
   motion->info.status = MotionStatus::queued;
@@ -148,8 +112,7 @@ MotionEngine::Active& MotionEngine::open_motion(planner::Mode mode, planner::Pol
   motion->tag = next_tag_;
   motion->increments = plan.increments;
   motion->corner_deviation = plan.motion.corner_deviation_m;
-  motion->record = std::make_unique<RecordWriter>(options_.records_dir / (motion->info.id + ".csv"));
-  ++next_id_;
+  motion->record = std::make_unique<RecordWriter>(history_.record_file(motion->info.id));
   ++next_tag_;
   motion->samples = to_setpoints(plan.approach, motion->tag, 0);
   motion->main_start = motion->samples.size();
@@ -179,73 +142,6 @@ MotionInfo MotionEngine::start_motion(const planner::MotionRequest& request, Pla
                                                     options_.operator_rtt_s, robot_.control_period_s);
   }
   return motion.info;
-}
-
-void MotionEngine::accept_increment(Active& motion, const Increment& increment) {
-  if (increment.seq <= motion.last_seq) {
-    throw Error(ErrorKind::conflict, "stale_increment",
-                "increment " + std::to_string(increment.seq) + " is not newer than " +
-                    std::to_string(motion.last_seq) + "; seq must increase");
-  }
-  const Vec3 from = motion.live_planner->queued() > 0 ? motion.last_target : motion.live_planner->position();
-  const double step = (increment.position - from).norm();
-  if (step > kMaxIncrementM) {
-    char msg[200];
-    std::snprintf(msg, sizeof msg,
-                  "increment %llu moves %.3f m from the previous target; at most %.3f m per increment",
-                  static_cast<unsigned long long>(increment.seq), step, kMaxIncrementM);
-    throw Error(ErrorKind::unprocessable, "increment_too_large", msg);
-  }
-  motion.live_planner->add(increment.seq, increment.position, increment.velocity_m_s,
-                           increment.policy == planner::Policy::move_and_wait);
-  motion.last_seq = increment.seq;
-  motion.last_target = increment.position;
-  motion.last_activity_cycle = last_.cycle;
-  motion.settled = false;
-}
-
-IncrementAck MotionEngine::submit_increment(const Increment& increment) {
-  if (last_.mode == rt::LoopMode::estop || last_.mode == rt::LoopMode::fault) {
-    throw Error(ErrorKind::conflict, "estop_active",
-                "the controller is in emergency stop or fault; reset first");
-  }
-  if (active_ && (!active_->live || active_->op)) {
-    throw Error(ErrorKind::conflict, "motion_running",
-                "motion " + active_->info.id + " is running; live increments are taken when it has ended");
-  }
-  if (active_ && active_->stopping) throw Error(ErrorKind::conflict, "motion_running", "the arm is stopping");
-  if (!active_) {
-    require_can_start();
-    // Validate against a scratch planner first so that a refused first increment opens nothing.
-    planner::LivePlanner probe(kinematics_, limits_, robot_.control_period_s);
-    probe.reset(hold_position());
-    probe.add(increment.seq, increment.position, increment.velocity_m_s, false);
-    if ((increment.position - kinematics_.forward(hold_position())).norm() > kMaxIncrementM) {
-      throw Error(ErrorKind::unprocessable, "increment_too_large",
-                  "the first increment is more than 0.1 m from where the arm is");
-    }
-    Active& motion = open_motion(planner::Mode::low, increment.policy, PlanResult{});
-    motion.live = true;
-    motion.live_planner.emplace(kinematics_, limits_, robot_.control_period_s);
-    motion.live_planner->reset(hold_position());
-    motion.waypoints.push_back(kinematics_.forward(hold_position()));
-  }
-  accept_increment(*active_, increment);
-  active_->waypoints.push_back(increment.position);
-  return {increment.seq, active_->live_planner->queued() + active_->done_at.size()};
-}
-
-void MotionEngine::halt_live(const std::string& reason) {
-  if (active_ && active_->live) {
-    stop(reason);
-    pending_events_.push_back(
-        {"watchdog", active_->info.id, reason + "; live increments halted, arm brought to rest", {}});
-  } else if (active_ && options_.watchdog_stops_high_level) {
-    stop(reason);
-    pending_events_.push_back({"watchdog", active_->info.id, reason + "; motion stopped", {}});
-  } else if (active_) {
-    pending_events_.push_back({"watchdog", active_->info.id, reason + "; the planned motion continues", {}});
-  }
 }
 
 void MotionEngine::stop(const std::string& reason) {
@@ -287,51 +183,8 @@ void MotionEngine::feed(Active& motion, PumpOutput& out) {
     ++motion.pushed;
     ++fresh;
   }
-  if (motion.live && motion.pushed >= motion.samples.size() && !motion.stopping) {
-    if (motion.op) {
-      for (const Increment& inc : motion.op->arrivals(last_.cycle)) {
-        try {
-          accept_increment(motion, inc);
-          motion.op->acknowledged(inc.seq, last_.cycle);
-        } catch (const Error& e) {
-          out.events.push_back({"fault", motion.info.id, e.what(), inc.seq});
-        }
-      }
-    }
-    const auto consumed = static_cast<std::size_t>(motion.last_index + 1);
-    const std::size_t ahead = motion.pushed - std::min(consumed, motion.pushed);
-    std::vector<planner::LiveSample> fresh_samples;
-    if (ahead < options_.live_horizon_cycles) {
-      motion.live_planner->commit(options_.live_horizon_cycles - ahead, fresh_samples);
-    }
-    const double period = robot_.control_period_s;
-    auto push_live = [&](const planner::LiveSample& s, const JointArray& qd) {
-      rt::Setpoint sp;
-      sp.q = s.q;
-      sp.qd = qd;
-      sp.motion_tag = motion.tag;
-      sp.index = static_cast<uint32_t>(motion.pushed);
-      if (fifos_.input.push(sp)) {
-        ++motion.pushed;
-        ++fresh;
-      }
-    };
-    for (const auto& s : fresh_samples) {
-      if (motion.tail) {
-        JointArray qd{};
-        for (std::size_t i = 0; i < 3; ++i) qd[i] = (s.q[i] - motion.tail->q[i]) / period;
-        push_live(*motion.tail, qd);
-      }
-      motion.tail = s;
-    }
-    if (motion.tail && motion.live_planner->at_rest()) {
-      push_live(*motion.tail, JointArray{});
-      motion.tail.reset();
-    }
-    const uint64_t base = motion.main_start;
-    for (const auto& r : motion.live_planner->take_reached())
-      motion.done_at.emplace_back(base + r.sample, r.seq);
-  }
+  if (motion.live && motion.pushed >= motion.samples.size() && !motion.stopping)
+    fresh += feed_live(motion, out);
   if (fresh > 0)
     push_command({rt::CommandType::start, motion.tag, static_cast<uint32_t>(fresh), robot_.control_period_s});
 }
@@ -514,10 +367,8 @@ void MotionEngine::close_motion(MotionStatus status, const std::string& message,
   // Stops, estops and faults are announced when the loop reports them; only a normal end
   // needs its own event.
   if (status == MotionStatus::done) out.events.push_back({"motion_done", motion.info.id, "motion done", {}});
-  save_info(motion.info);
-  history_.push_back(motion.info);
+  history_.add(motion.info);
   active_.reset();
-  apply_retention();
 }
 
 StateSnapshot MotionEngine::state() const {
@@ -538,68 +389,21 @@ StateSnapshot MotionEngine::state() const {
 }
 
 std::vector<MotionInfo> MotionEngine::motions() const {
-  std::vector<MotionInfo> out(history_.begin(), history_.end());
+  std::vector<MotionInfo> out(history_.entries().begin(), history_.entries().end());
   if (active_) out.push_back(active_->info);
   return out;
 }
 
 std::optional<MotionInfo> MotionEngine::motion(const std::string& id) const {
   if (active_ && active_->info.id == id) return active_->info;
-  for (const MotionInfo& info : history_) {
-    if (info.id == id) return info;
-  }
-  return std::nullopt;
+  return history_.find(id);
 }
 
 std::optional<std::filesystem::path> MotionEngine::record_path(const std::string& id) const {
   if (!motion(id)) return std::nullopt;
-  const auto path = options_.records_dir / (id + ".csv");
+  const auto path = history_.record_file(id);
   if (!std::filesystem::exists(path)) return std::nullopt;
   return path;
-}
-
-void MotionEngine::save_info(const MotionInfo& info) const {
-  const auto path = options_.records_dir / (info.id + ".json");
-  std::ofstream file(path);
-  file << to_json(info).dump() << '\n';
-}
-
-void MotionEngine::load_history() {
-  std::vector<std::filesystem::path> csvs;
-  for (const auto& entry : std::filesystem::directory_iterator(options_.records_dir)) {
-    if (entry.path().extension() == ".csv") csvs.push_back(entry.path());
-  }
-  std::sort(csvs.begin(), csvs.end());
-  for (const auto& csv : csvs) {
-    const std::string id = csv.stem().string();
-    MotionInfo info;
-    info.id = id;
-    auto meta = csv;
-    meta.replace_extension(".json");
-    try {
-      std::ifstream file(meta);
-      if (!file) throw std::runtime_error("no metadata");
-      info = motion_info_from_json(json::parse(file));
-    } catch (const std::exception&) {
-      // A motion the controller did not finish (killed mid-run): keep the record.
-      info.status = MotionStatus::failed;
-      info.message = "the controller stopped before this motion ended; its record ends there";
-    }
-    unsigned long long number = 0;
-    if (std::sscanf(id.c_str(), "m-%llu", &number) == 1) next_id_ = std::max<uint64_t>(next_id_, number + 1);
-    history_.push_back(info);
-  }
-  apply_retention();
-}
-
-void MotionEngine::apply_retention() {
-  while (history_.size() > options_.record_retention) {
-    const std::string id = history_.front().id;
-    history_.pop_front();
-    std::error_code ec;
-    std::filesystem::remove(options_.records_dir / (id + ".csv"), ec);
-    std::filesystem::remove(options_.records_dir / (id + ".json"), ec);
-  }
 }
 
 }  // namespace telerobot::control

@@ -28,6 +28,7 @@ planner::MotionRequest experiment(const std::string& name) {
 struct RunResult {
   control::MotionInfo info;
   std::string record;
+  uint64_t underruns = 0;
 };
 
 RunResult run_motion(const planner::MotionRequest& request, double rtt_s, const std::string& dir) {
@@ -38,6 +39,7 @@ RunResult run_motion(const planner::MotionRequest& request, double rtt_s, const 
   control::LockstepSystem system(robot(), options, robot().home);
   RunResult r;
   r.info = system.run(request);
+  r.underruns = system.engine().underruns();
   std::ifstream in(*system.engine().record_path(r.info.id));
   std::stringstream text;
   text << in.rdbuf();
@@ -60,6 +62,7 @@ TEST(Lockstep, PaperHighLevelExperimentMeetsThePapersFigures) {
   EXPECT_LE(s.peak_joint_acceleration_ratio, 1.0);
   EXPECT_LE(s.peak_speed_m_s, 1.005 * 0.03);
   EXPECT_GE(s.peak_speed_m_s, 0.99 * 0.03);
+  EXPECT_EQ(r.underruns, 0u);  // 15 700 samples stream through a 4 096-sample FIFO without a gap
 }
 
 TEST(Lockstep, SameRequestGivesAByteIdenticalRecord) {

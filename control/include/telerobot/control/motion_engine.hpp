@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "telerobot/arm/kinematics.hpp"
+#include "telerobot/control/motion_history.hpp"
 #include "telerobot/control/record.hpp"
 #include "telerobot/control/simulated_operator.hpp"
 #include "telerobot/control/summary.hpp"
@@ -76,15 +77,13 @@ class MotionEngine {
   void require_can_start() const;
   Active& open_motion(planner::Mode mode, planner::Policy policy, PlanResult plan);
   void feed(Active& motion, PumpOutput& out);
+  std::size_t feed_live(Active& motion, PumpOutput& out);
   void observe(const rt::Measurement& m, PumpOutput& out);
   void track(Active& motion, const rt::Measurement& m, const Vec3& x_ref, const Vec3& x, PumpOutput& out);
   void close_motion(MotionStatus status, const std::string& message, PumpOutput& out);
   void deliver_increments(Active& motion, PumpOutput& out);
   void accept_increment(Active& motion, const Increment& increment);
   ControllerState controller_state(const rt::Measurement& m) const noexcept;
-  void load_history();
-  void save_info(const MotionInfo& info) const;
-  void apply_retention();
   void push_command(const rt::Command& command);
 
   arm::RobotConfig robot_;
@@ -95,9 +94,8 @@ class MotionEngine {
   rt::Measurement last_{};
   bool have_measurement_ = false;
   uint32_t next_tag_ = 1;
-  uint64_t next_id_ = 1;
   std::unique_ptr<Active> active_;
-  std::deque<MotionInfo> history_;  // oldest first
+  MotionHistory history_;
   std::vector<Event> pending_events_;
   uint64_t underruns_ = 0;
   bool stop_pending_ = false;

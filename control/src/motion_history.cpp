@@ -1,0 +1,71 @@
+#include "telerobot/control/motion_history.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+
+#include "telerobot/control/json_io.hpp"
+
+namespace telerobot::control {
+
+MotionHistory::MotionHistory(std::filesystem::path records_dir, std::size_t retention)
+    : dir_(std::move(records_dir)), retention_(retention) {
+  std::filesystem::create_directories(dir_);
+  std::vector<std::filesystem::path> records;
+  for (const auto& entry : std::filesystem::directory_iterator(dir_)) {
+    if (entry.path().extension() == ".csv") records.push_back(entry.path());
+  }
+  std::sort(records.begin(), records.end());
+  for (const auto& record : records) {
+    const std::string id = record.stem().string();
+    MotionInfo info;
+    try {
+      auto meta = record;
+      std::ifstream file(meta.replace_extension(".json"));
+      if (!file) throw std::runtime_error("no summary");
+      info = motion_info_from_json(json::parse(file));
+    } catch (const std::exception&) {
+      // A motion the controller did not finish (killed mid-run): keep its record.
+      info.id = id;
+      info.status = MotionStatus::failed;
+      info.message = "the controller stopped before this motion ended; its record ends there";
+    }
+    unsigned long long number = 0;
+    if (std::sscanf(id.c_str(), "m-%llu", &number) == 1)
+      next_number_ = std::max<uint64_t>(next_number_, number + 1);
+    entries_.push_back(info);
+  }
+  apply_retention();
+}
+
+std::string MotionHistory::next_id() {
+  char id[32];
+  std::snprintf(id, sizeof id, "m-%06llu", static_cast<unsigned long long>(next_number_++));
+  return id;
+}
+
+void MotionHistory::add(const MotionInfo& info) {
+  std::ofstream file(dir_ / (info.id + ".json"));
+  file << to_json(info).dump() << '\n';
+  entries_.push_back(info);
+  apply_retention();
+}
+
+std::optional<MotionInfo> MotionHistory::find(const std::string& id) const {
+  for (const MotionInfo& info : entries_) {
+    if (info.id == id) return info;
+  }
+  return std::nullopt;
+}
+
+void MotionHistory::apply_retention() {
+  while (entries_.size() > retention_) {
+    const std::string id = entries_.front().id;
+    entries_.pop_front();
+    std::error_code ec;
+    std::filesystem::remove(dir_ / (id + ".csv"), ec);
+    std::filesystem::remove(dir_ / (id + ".json"), ec);
+  }
+}
+
+}  // namespace telerobot::control
