@@ -192,11 +192,12 @@ void HttpSession::on_write(bool close, beast::error_code ec, std::size_t) {
 // moment lets the client read our answer instead of a connection reset.
 void HttpSession::do_drain() {
   if (drained_ == 0) beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(2));
-  stream_.async_read_some(net::buffer(scratch_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
-    self->drained_ += n;
-    if (ec || self->drained_ > 1024 * 1024) return self->do_close();
-    self->do_drain();
-  });
+  stream_.async_read_some(net::buffer(scratch_),
+                          [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+                            self->drained_ += n;
+                            if (ec || self->drained_ > 1024 * 1024) return self->do_close();
+                            self->do_drain();
+                          });
 }
 
 void HttpSession::do_close() {

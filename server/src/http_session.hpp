@@ -1,10 +1,10 @@
 #pragma once
 // One TLS connection speaking HTTP/1.1: reads a request, answers it through Api, and hands
 // `WS /api/v1/stream` upgrades to a websocket_session.
+#include <array>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/ssl.hpp>
-#include <array>
 #include <memory>
 #include <optional>
 #include <string>

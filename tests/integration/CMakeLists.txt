@@ -14,7 +14,7 @@ set_tests_properties(integration_npm_deps PROPERTIES FIXTURES_SETUP telerobot_np
 
 foreach(suite routes bad_input motion stream limits)
   add_test(NAME integration_${suite}
-    COMMAND ${TELEROBOT_NODE_EXE} --test --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/${suite}.test.mjs
+    COMMAND ${TELEROBOT_NODE_EXE} --test ${CMAKE_CURRENT_SOURCE_DIR}/${suite}.test.mjs
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(integration_${suite} PROPERTIES
     LABELS integration TIMEOUT 240 RESOURCE_LOCK telerobotd FIXTURES_REQUIRED telerobot_npm

@@ -6,8 +6,9 @@ import path from 'node:path';
 import https from 'node:https';
 import { once } from 'node:events';
 import WebSocket from 'ws';
+import { fileURLToPath } from 'node:url';
 
-export const SOURCE_DIR = process.env.TELEROBOT_SOURCE_DIR ?? path.resolve(import.meta.dirname, '../../..');
+export const SOURCE_DIR = process.env.TELEROBOT_SOURCE_DIR ?? path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../../..');
 export const TELEROBOTD = process.env.TELEROBOTD ?? path.join(SOURCE_DIR, 'build/bin/telerobotd');
 export const TELEROBOTCTL = process.env.TELEROBOTCTL ?? path.join(SOURCE_DIR, 'build/bin/telerobotctl');
 
