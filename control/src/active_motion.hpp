@@ -36,6 +36,7 @@ struct MotionEngine::Active {
   bool settled = false;
   uint64_t last_activity_cycle = 0;
   uint64_t last_seq = 0;
+  uint64_t accepted = 0;  // increments taken (client sessions)
   uint64_t done_seq = 0;
   bool stopping = false;
   std::string stop_message;

@@ -30,6 +30,10 @@ void MotionEngine::accept_increment(Active& motion, const Increment& increment) 
   motion.live_planner->add(increment.seq, increment.position, increment.velocity_m_s,
                            increment.policy == planner::Policy::move_and_wait);
   motion.last_seq = increment.seq;
+  if (!motion.op) {
+    motion.info.path_length_m += step;
+    motion.increments = {static_cast<int>(++motion.accepted)};
+  }
   motion.last_target = increment.position;
   motion.last_activity_cycle = last_.cycle;
   motion.settled = false;
@@ -62,7 +66,6 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment) {
     motion.waypoints.push_back(kinematics_.forward(hold_position()));
   }
   accept_increment(*active_, increment);
-  active_->waypoints.push_back(increment.position);
   return {increment.seq, active_->live_planner->queued() + active_->done_at.size()};
 }
 
@@ -94,7 +97,9 @@ std::size_t MotionEngine::feed_live(Active& motion, PumpOutput& out) {
   const auto consumed = static_cast<std::size_t>(motion.last_index + 1);
   const std::size_t ahead = motion.pushed - std::min(consumed, motion.pushed);
   std::vector<planner::LiveSample> fresh_samples;
-  if (ahead < options_.live_horizon_cycles) {
+  // Commit only what the FIFO can take now: a committed sample must never be lost.
+  if (ahead < options_.live_horizon_cycles &&
+      fifos_.input.write_available() > options_.live_horizon_cycles + 1) {
     motion.live_planner->commit(options_.live_horizon_cycles - ahead, fresh_samples);
   }
   const double period = robot_.control_period_s;

@@ -88,21 +88,26 @@ MotionSummary SummaryAccumulator::finish(planner::Mode mode, MotionStatus status
     s.peak_speed_m_s = std::max(s.peak_speed_m_s, v);
   }
 
-  // Rests of the reference inside the motion, away from the waypoints: the move-and-wait stops.
-  bool resting = false;
+  // Rests of the reference inside the motion, away from the waypoints: the move-and-wait
+  // stops. The reference counts as at rest below a tenth of its peak speed (an instant at
+  // zero speed still moves ~1 µm in the cycles around it) and moving again above a fifth.
+  double peak_ref = 0.0;
+  for (std::size_t k = 1; k < n; ++k) peak_ref = std::max(peak_ref, (x_ref_[k] - x_ref_[k - 1]).norm());
+  bool resting = false, moved = false;
   std::size_t rest_start = 0;
-  for (std::size_t k = 1; k < n; ++k) {
-    const bool still = (x_ref_[k] - x_ref_[k - 1]).norm() < 1e-9;
-    if (still && !resting) {
+  for (std::size_t k = 1; k < n && peak_ref > 0.0; ++k) {
+    const double step = (x_ref_[k] - x_ref_[k - 1]).norm();
+    if (!resting && moved && step < 0.1 * peak_ref) {
       resting = true;
       rest_start = k;
-    } else if (!still && resting) {
+    } else if (resting && step > 0.2 * peak_ref) {
       resting = false;
       s.wait_time_s += static_cast<double>(k - rest_start) * period_s_;
       bool at_waypoint = false;
-      for (const Vec3& wp : waypoints) at_waypoint = at_waypoint || (x_ref_[k - 1] - wp).norm() < 1e-6;
+      for (const Vec3& wp : waypoints) at_waypoint = at_waypoint || (x_ref_[rest_start] - wp).norm() < 1e-4;
       if (!at_waypoint) ++s.stops;
     }
+    moved = moved || step > 0.2 * peak_ref;
   }
   return s;
 }

@@ -131,6 +131,16 @@ void ControlLoop::next_reference() noexcept {
   qd_ref_ = JointArray{};
 }
 
+void ControlLoop::discard_cancelled() noexcept {
+  // Samples of a stopped or estopped motion would otherwise sit in front of the next motion's.
+  // A bounded number per cycle keeps the cycle short; the FIFO empties within a few periods.
+  for (int k = 0; k < kMaxDiscardPerCycle; ++k) {
+    const Setpoint* front = fifos_.input.read_available() > 0 ? &fifos_.input.front() : nullptr;
+    if (front == nullptr || front->motion_tag > cancelled_tag_) return;
+    fifos_.input.pop();
+  }
+}
+
 bool ControlLoop::check_fault() noexcept {
   for (std::size_t i = 0; i < kJoints; ++i) {
     const bool following = std::abs(q_ref_[i] - q_[i]) > config_.following_error_limit_rad;
@@ -162,6 +172,7 @@ void ControlLoop::cycle(const CycleTiming& timing) noexcept {
   Command command;
   while (fifos_.command.pop(command)) handle_command(command);
 
+  discard_cancelled();
   read_position();
   if (mode_ == LoopMode::track) {
     next_reference();

@@ -206,3 +206,23 @@ TEST(ControlLoop, CountsAnUnderrunAndHoldsWhenTheProducerIsLate) {
   for (int k = 0; k < 8; ++k) rig.cycle();
   EXPECT_EQ(rig.loop.underruns(), 3u);
 }
+
+TEST(ControlLoop, SamplesOfAnEstoppedMotionDoNotDelayTheNextOne) {
+  Rig rig;
+  const uint32_t stale = static_cast<uint32_t>(kInputCapacity) - 10;
+  rig.push_ramp(1, 0, stale, 0.2);
+  rig.fifos->command.push({CommandType::start, 1, stale, 0.001});
+  for (int k = 0; k < 10; ++k) rig.cycle();
+  rig.fifos->estop_requests.fetch_add(1);
+  rig.cycle();
+  rig.fifos->command.push({CommandType::reset, 0, 0, 0.0});
+  for (int k = 0; k < 20; ++k) rig.cycle();  // the loop empties the stale samples meanwhile
+  rig.start = rig.loop.setpoint();
+  rig.push_ramp(2, 0, 100, 0.1);
+  rig.fifos->command.push({CommandType::start, 2, 100, 0.001});
+  const Measurement m = rig.cycle();
+  EXPECT_EQ(m.mode, LoopMode::track);
+  EXPECT_EQ(m.motion_tag, 2u);
+  EXPECT_EQ(m.index, 0u);
+  EXPECT_NEAR(m.q_ref[0], rig.start[0], 1e-12);  // no jump to a stale sample
+}

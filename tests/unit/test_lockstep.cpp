@@ -11,6 +11,8 @@
 #include "telerobot/error.hpp"
 #include "telerobot/planner/planners.hpp"
 
+using telerobot::arm::Vec3;
+
 using namespace telerobot;
 namespace fs = std::filesystem;
 
@@ -158,5 +160,52 @@ TEST(Lockstep, EstopZeroesTheVelocityCommandInTheNextCycle) {
   system.engine().reset();
   for (int k = 0; k < 5; ++k) system.step();
   EXPECT_EQ(system.loop().mode(), rt::LoopMode::hold);
+  fs::remove_all(options.records_dir);
+}
+
+namespace {
+// Sends live increments the way a client does and steps until they are done.
+control::MotionInfo jog(control::LockstepSystem& system, uint64_t first_seq, int count,
+                        planner::Policy policy) {
+  const Vec3 start = system.engine().kinematics().forward(system.engine().hold_position());
+  std::string id;
+  for (int i = 1; i <= count; ++i) {
+    control::Increment inc;
+    inc.seq = first_seq + static_cast<uint64_t>(i);
+    inc.position = start + Vec3(0.0, 0.0, -0.005 * i);
+    inc.velocity_m_s = 0.02;
+    inc.policy = policy;
+    system.engine().submit_increment(inc);
+    if (id.empty()) id = *system.engine().state().motion_id;
+  }
+  for (int k = 0; k < 20000 && system.engine().busy(); ++k) system.step();
+  EXPECT_FALSE(system.engine().busy());
+  return *system.engine().motion(id);
+}
+}  // namespace
+
+TEST(Lockstep, LiveIncrementsMoveTheArmAgainAfterEstopAndReset) {
+  control::EngineOptions options;
+  options.records_dir = fs::temp_directory_path() / "telerobot-test-live-reset";
+  options.live_idle_close_s = 0.2;
+  control::LockstepSystem system(robot(), options, robot().home);
+  system.step();
+  const Vec3 before = system.engine().kinematics().forward(system.engine().hold_position());
+  const auto first = jog(system, 0, 3, planner::Policy::move_and_wait);
+  EXPECT_EQ(first.status, control::MotionStatus::done);
+  system.engine().estop();
+  for (int k = 0; k < 10; ++k) system.step();
+  system.engine().reset();
+  for (int k = 0; k < 10; ++k) system.step();
+  const Vec3 middle = system.engine().kinematics().forward(system.engine().hold_position());
+  EXPECT_NEAR((middle - before).norm(), 0.015, 1e-4);
+  const auto second = jog(system, 0, 2, planner::Policy::blend);  // a new session may start its seq again
+  EXPECT_EQ(second.status, control::MotionStatus::done) << second.message;
+  const Vec3 after = system.engine().kinematics().forward(system.engine().hold_position());
+  EXPECT_NEAR((after - middle).norm(), 0.010, 1e-4);
+  ASSERT_TRUE(first.summary.has_value());
+  EXPECT_EQ(first.summary->increments, (std::vector<int>{3}));
+  EXPECT_NEAR(first.summary->path_length_m, 0.015, 1e-9);
+  EXPECT_EQ(first.summary->stops, 2);  // at rest after increments 1 and 2 (3 is the end)
   fs::remove_all(options.records_dir);
 }

@@ -41,6 +41,8 @@ class ControlLoop {
   void next_reference() noexcept;
   void advance_stop_ramp() noexcept;
   void read_position() noexcept;
+  void discard_cancelled() noexcept;
+  static constexpr int kMaxDiscardPerCycle = 512;
   bool check_fault() noexcept;
   JointArray to_dac(const JointArray& u, DacArray& codes) const noexcept;
 
