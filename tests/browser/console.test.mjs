@@ -172,6 +172,16 @@ test('jog with buttons and keyboard moves the measured position by the steps ask
   const x3 = await settle(page);
   assert.ok(Math.abs(x3[2] - x2[2] + 0.01) < tol, `PageDown (-z): ${x2[2]} -> ${x3[2]}`);
   assert.equal(await page.locator(tid('jog-error')).textContent(), '');
+
+  // Space on a focused jog button means STOP (accepted by the server), not a click that jogs.
+  const target = await page.locator(tid('jog-target')).textContent();
+  await page.locator(tid('jog-x-plus')).focus();
+  await page.keyboard.press(' ');
+  await page.waitForTimeout(600);
+  assert.equal(await page.locator(tid('jog-target')).textContent(), target, 'Space did not jog');
+  assert.equal(await page.locator(tid('safety-error')).textContent(), '', 'STOP was accepted');
+  const x4 = await settle(page);
+  assert.ok(Math.hypot(x4[0] - x3[0], x4[1] - x3[1], x4[2] - x3[2]) < tol, 'the arm stayed where it was');
 });
 
 test('a gamepad (Gamepad API) jogs: left stick forward moves +x', async () => {
@@ -247,7 +257,7 @@ test('E-STOP from the keyboard stops the arm within one control period and Reset
   await page.locator(tid('jog-z-plus')).click();
   await page.waitForTimeout(300);
   const x1 = await settle(page);
-  assert.ok(Math.abs(x1[2] - x0[2] - 0.01) < 0.0015, `jog after reset: ${x0[2]} -> ${x1[2]}`);
+  assert.ok(Math.abs(x1[2] - x0[2] - 0.01) < 0.0015, `jog after reset: ${x0[2]} -> ${x1[2]} (${await page.locator(tid('jog-error')).textContent()})`);
 });
 
 test('an observer cannot command; a second operator sees who holds the lock', async () => {

@@ -2,7 +2,7 @@
 // Debian's Chromium through playwright-core. Used by console.test.mjs and perf.mjs.
 
 import { spawn } from 'node:child_process';
-import { mkdtempSync, rmSync, existsSync, writeFileSync } from 'node:fs';
+import { mkdtempSync, rmSync, writeFileSync, accessSync, statSync, constants } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
@@ -19,7 +19,12 @@ export const SECOND_OPERATOR_TOKEN = 'op2-' + '0123456789abcdef01234567';
 /** The telerobotd binary: $TELEROBOTD, else build/bin, else build-server/bin. */
 export function find_server() {
   const candidates = [process.env.TELEROBOTD, path.join(repo_root, 'build/bin/telerobotd'), path.join(repo_root, 'build-server/bin/telerobotd')];
-  for (const c of candidates) if (c && existsSync(c)) return c;
+  for (const c of candidates) {
+    try {
+      accessSync(c, constants.X_OK);
+      if (statSync(c).size > 0) return c; // a binary being linked is empty
+    } catch { /* next */ }
+  }
   return null;
 }
 

@@ -49,7 +49,7 @@ try {
     const { metrics } = await cdp.send('Performance.getMetrics');
     const m = Object.fromEntries(metrics.map((x) => [x.name, x.value]));
     return { used: m.JSHeapUsedSize, total: m.JSHeapTotalSize, nodes: m.Nodes, listeners: m.JSEventListeners,
-      task_s: m.TaskDuration, script_s: m.ScriptDuration, layout_s: m.LayoutDuration, style_s: m.RecalcStyleDuration };
+      task_s: m.TaskDuration, thread_s: m.ThreadTime, process_s: m.ProcessTime, script_s: m.ScriptDuration, layout_s: m.LayoutDuration, style_s: m.RecalcStyleDuration };
   };
 
   if (with_motion) {
@@ -117,6 +117,10 @@ try {
     main_thread_busy: {
       // Fractions of wall time the renderer's main thread spent on tasks, script, layout, style.
       task: Math.round(((heap_end.task_s - heap_start.task_s) / p.elapsed_s) * 1000) / 1000,
+      // CPU actually given to the main thread and to the whole renderer process: when `task` (wall
+      // time inside tasks) is well above `thread_cpu`, the tasks were waiting for a core, not working.
+      thread_cpu: Math.round(((heap_end.thread_s - heap_start.thread_s) / p.elapsed_s) * 1000) / 1000,
+      renderer_process_cpu: Math.round(((heap_end.process_s - heap_start.process_s) / p.elapsed_s) * 1000) / 1000,
       script: Math.round(((heap_end.script_s - heap_start.script_s) / p.elapsed_s) * 1000) / 1000,
       layout: Math.round(((heap_end.layout_s - heap_start.layout_s) / p.elapsed_s) * 1000) / 1000,
       style: Math.round(((heap_end.style_s - heap_start.style_s) / p.elapsed_s) * 1000) / 1000,

@@ -179,7 +179,14 @@ export class Console {
       }
       if (this.stream.state !== 'connected') this.set_link(this.stream.state);
     } catch (e) {
-      if (e.status === 401) { this.set_link('logged out'); show_error($('lock-error'), 'Session', e); }
+      if (e.status === 401 && !this.logged_out) {
+        // The session ended (expired, or the server restarted): ask for the token again, keep the page.
+        this.logged_out = true;
+        this.set_link('logged out');
+        this.stream.close();
+        show_error(null, 'Session', e);
+        this.on_logged_out?.();
+      }
       else if (e.status === 0) this.set_link('offline');
     }
   }
@@ -198,6 +205,18 @@ export class Console {
     } catch {
       $('rtt').textContent = 'no answer';
     }
+  }
+
+  /** After a new login on the same page. */
+  resume(session) {
+    this.role = session.role;
+    this.identity = session.identity;
+    this.logged_out = false;
+    this.show_role();
+    this.update_controls();
+    this.stream.open();
+    this.poll_state();
+    this.history.refresh();
   }
 
   show_role() {

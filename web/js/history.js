@@ -44,6 +44,8 @@ export class History {
         if (cached && FINAL.has(cached.status)) return;
         try { this.details.set(m.id, await this.api.motion(m.id)); } catch { this.details.set(m.id, m); }
       }));
+      const keep = new Set(recent.map((m) => m.id));
+      for (const id of this.details.keys()) if (!keep.has(id)) this.details.delete(id); // bounded
       this.render(recent.map((m) => ({ ...m, ...(this.details.get(m.id) ?? {}) })));
       this.err_el.textContent = '';
     } catch (e) {
@@ -66,7 +68,7 @@ export class History {
         cell(f(s.max_tracking_error_m, 1000, 2)), cell(f(s.rms_tracking_error_m, 1000, 2)),
         cell(Array.isArray(s.increments) ? s.increments.join(' / ') : '–'));
       tr.cells[3].dataset.testid = 'motion-completion';
-      tr.title = Object.keys(s).length ? 'Summary: ' + JSON.stringify(s) : 'No summary yet';
+      tr.title = (m.message ? m.message + '\n' : '') + (Object.keys(s).length ? 'Summary: ' + JSON.stringify(s) : 'No summary yet');
       const td = document.createElement('td'); td.className = 'actions';
       const a = document.createElement('a');
       a.href = this.api.record_url(m.id);

@@ -21,7 +21,8 @@ function take_fragment_token() {
 
 function show_login(show) {
   document.getElementById('login').hidden = !show;
-  document.getElementById('console').hidden = show;
+  // Once the console runs it stays visible under a renewed login: its editor state is kept.
+  if (!app) document.getElementById('console').hidden = show;
   if (show) $('token-input').focus();
 }
 
@@ -35,11 +36,11 @@ let app = null;
 
 async function start(session) {
   show_login(false);
-  if (!app) {
-    app = new Console(session);
-    window.telerobot = app; // for the browser tests and the perf script
-    await app.start();
-  }
+  if (app) { app.resume(session); return; }
+  app = new Console(session);
+  app.on_logged_out = () => show_login(true);
+  window.telerobot = app; // for the browser tests and the perf script
+  await app.start();
 }
 
 async function boot() {
