@@ -110,7 +110,8 @@ export class View3D {
     this.path_geom = new THREE.BufferGeometry();
     this.path_geom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3), 3));
     this.path_geom.setDrawRange(0, 0);
-    this.path_mat = new THREE.MeshBasicMaterial({ color: 0x1f5fbf, transparent: true, opacity: 0.55 });
+    // Path, trail and waypoints draw over the arm: a path of a few centimetres sits right at the tool.
+    this.path_mat = new THREE.MeshBasicMaterial({ color: 0x1f5fbf, transparent: true, opacity: 0.6, depthTest: false });
     this.path_line = new THREE.Line(this.path_geom, new THREE.LineBasicMaterial({ color: 0x1f5fbf }));
     this.path_line.frustumCulled = false;
     this.scene.add(this.path_line);
@@ -122,10 +123,12 @@ export class View3D {
     this.trail_attr.setUsage(THREE.DynamicDrawUsage);
     this.trail_geom.setAttribute('position', this.trail_attr);
     this.trail_geom.setDrawRange(0, 0);
-    this.trail_line = new THREE.Line(this.trail_geom, new THREE.LineBasicMaterial({ color: 0xd0451b }));
+    this.trail_line = new THREE.Line(this.trail_geom, new THREE.LineBasicMaterial({ color: 0xd0451b, depthTest: false }));
+    this.trail_line.renderOrder = 11;
     this.trail_line.frustumCulled = false;
     this.scene.add(this.trail_line);
-    this.trail_points = new THREE.Points(this.trail_geom, new THREE.PointsMaterial({ color: 0xd0451b, size: 3, sizeAttenuation: false }));
+    this.trail_points = new THREE.Points(this.trail_geom, new THREE.PointsMaterial({ color: 0xd0451b, size: 3, sizeAttenuation: false, depthTest: false }));
+    this.trail_points.renderOrder = 11;
     this.trail_points.frustumCulled = false;
     this.scene.add(this.trail_points);
     this.trail_changed = false;
@@ -238,6 +241,7 @@ export class View3D {
       if (path.curves.length) {
         const tube = new THREE.TubeGeometry(path, Math.min(2000, Math.max(64, points.length * 2)), 0.0025, 6, false);
         this.path_tube = new THREE.Mesh(tube, this.path_mat);
+        this.path_tube.renderOrder = 10;
         this.scene.add(this.path_tube);
       }
       if (!this.user_moved) this.frame_points(points);
@@ -251,9 +255,9 @@ export class View3D {
     const box = new THREE.Box3().setFromPoints(points.map((p) => new THREE.Vector3(...p)));
     const c = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3()).length();
-    // Halfway between the arm's middle and the path, close enough that a few centimetres show.
-    this.orbit.target.set(c.x * 0.75 + 0.04, c.y * 0.75, c.z * 0.75 + 0.05);
-    this.orbit.dist = Math.max(0.6, Math.min(1.4, 0.55 + size * 2));
+    // Close enough that a path of a few centimetres shows, a little above it so the forearm does not hide it.
+    this.orbit.target.set(c.x * 0.8, c.y * 0.8, c.z * 0.9);
+    this.orbit.dist = Math.max(0.55, Math.min(1.4, 0.45 + size * 3));
     this.place_camera();
   }
 
@@ -262,7 +266,8 @@ export class View3D {
     for (const c of [...this.wp_group.children]) { this.wp_group.remove(c); c.geometry.dispose(); c.material.dispose(); }
     points.forEach((p, i) => {
       const m = new THREE.Mesh(new THREE.SphereGeometry(0.007, 14, 10),
-        new THREE.MeshStandardMaterial({ color: i === 0 ? 0x0f5a28 : 0x1d7a3a, roughness: 0.4 }));
+        new THREE.MeshBasicMaterial({ color: i === 0 ? 0x0f5a28 : 0x1d7a3a, depthTest: false, transparent: true, opacity: 0.9 }));
+      m.renderOrder = 12;
       m.position.set(p[0], p[1], p[2]);
       this.wp_group.add(m);
     });
