@@ -11,6 +11,9 @@ import {
 } from './harness.mjs';
 
 let server, browser;
+
+/** A test with a time limit, so a hung page fails the test instead of the whole run. */
+const it = (name, fn) => test(name, { timeout: 180_000 }, fn);
 const contexts = [];
 
 before(async () => {
@@ -78,7 +81,7 @@ const SHORT_MOTION = {
   allowance: 0.002,
 };
 
-test('the printed console URL logs in by itself and the token leaves the address bar', async () => {
+it('the printed console URL logs in by itself and the token leaves the address bar', async () => {
   const { page, errors } = await operator();
   assert.ok(!page.url().includes('token'), `token still in URL: ${page.url()}`);
   assert.equal(await page.locator(tid('role')).getAttribute('data-role'), 'operator');
@@ -87,7 +90,7 @@ test('the printed console URL logs in by itself and the token leaves the address
   assert.deepEqual(errors, []);
 });
 
-test('a wrong token is refused with the server message and the form then logs in', async () => {
+it('a wrong token is refused with the server message and the form then logs in', async () => {
   const context = await browser.newContext({ ignoreHTTPSErrors: true });
   contexts.push(context);
   const page = await context.newPage();
@@ -100,7 +103,7 @@ test('a wrong token is refused with the server message and the form then logs in
   await page.locator(`${tid('connection-state')}[data-state=connected]`).waitFor({ timeout: 15000 });
 });
 
-test('import, plan, execute: preview, plots, 3D view, history with summary and CSV record', async () => {
+it('import, plan, execute: preview, plots, 3D view, history with summary and CSV record', async () => {
   const { page, errors } = await operator();
   await take_lock(page);
   await import_request(page, SHORT_MOTION);
@@ -150,7 +153,7 @@ test('import, plan, execute: preview, plots, 3D view, history with summary and C
   assert.deepEqual(errors, []);
 });
 
-test('jog with buttons and keyboard moves the measured position by the steps asked', async () => {
+it('jog with buttons and keyboard moves the measured position by the steps asked', async () => {
   const { page } = await operator();
   await take_lock(page);
   await page.locator(tid('jog-step-input')).fill('0.01');
@@ -184,7 +187,7 @@ test('jog with buttons and keyboard moves the measured position by the steps ask
   assert.ok(Math.hypot(x4[0] - x3[0], x4[1] - x3[1], x4[2] - x3[2]) < tol, 'the arm stayed where it was');
 });
 
-test('a gamepad (Gamepad API) jogs: left stick forward moves +x', async () => {
+it('a gamepad (Gamepad API) jogs: left stick forward moves +x', async () => {
   const { page } = await operator();
   await take_lock(page);
   const x0 = await settle(page);
@@ -203,7 +206,7 @@ test('a gamepad (Gamepad API) jogs: left stick forward moves +x', async () => {
   await page.evaluate(() => { navigator.getGamepads = () => []; });
 });
 
-test('E-STOP from the keyboard stops the arm within one control period and Reset brings control back', async () => {
+it('E-STOP from the keyboard stops the arm within one control period and Reset brings control back', async () => {
   const { page } = await operator({ query: '?rate=1000' }); // every control cycle, to see the one where it stops
   await take_lock(page);
   await settle(page);
@@ -260,7 +263,7 @@ test('E-STOP from the keyboard stops the arm within one control period and Reset
   assert.ok(Math.abs(x1[2] - x0[2] - 0.01) < 0.0015, `jog after reset: ${x0[2]} -> ${x1[2]} (${await page.locator(tid('jog-error')).textContent()})`);
 });
 
-test('an observer cannot command; a second operator sees who holds the lock', async () => {
+it('an observer cannot command; a second operator sees who holds the lock', async () => {
   const { page: op } = await operator();
   await take_lock(op);
 
@@ -299,7 +302,7 @@ test('an observer cannot command; a second operator sees who holds the lock', as
   assert.ok(await p2.locator(tid('lock-take')).isEnabled());
 });
 
-test('the waypoint editor adds, reorders, deletes and exports what it shows', async () => {
+it('the waypoint editor adds, reorders, deletes and exports what it shows', async () => {
   const { page } = await operator();
   await import_request(page, { mode: 'low', waypoints: [[0.3, 0, 0.34], [0.3, 0.04, 0.31]], increment: 0.01, velocity: 0.02, policy: 'blend' });
   assert.equal(await page.locator(tid('mode-select')).inputValue(), 'low');
@@ -321,7 +324,7 @@ test('the waypoint editor adds, reorders, deletes and exports what it shows', as
   assert.match(await page.locator(tid('editor-error')).textContent(), /waypoints/);
 });
 
-test('an unreachable waypoint: the server message is shown next to Plan and in the banner', async () => {
+it('an unreachable waypoint: the server message is shown next to Plan and in the banner', async () => {
   const { page } = await operator();
   const req = { mode: 'high', waypoints: [[0.30, 0.0, 0.34], [1.5, 0.0, 0.3]], velocity: 0.05, allowance: 0.002 };
   await import_request(page, req, 'unreachable.json');
