@@ -324,6 +324,34 @@ it('the waypoint editor adds, reorders, deletes and exports what it shows', asyn
   assert.match(await page.locator(tid('editor-error')).textContent(), /waypoints/);
 });
 
+it('labelled controls; STOP and E-STOP stay on screen on a tablet; plots pause and resume', async () => {
+  const { page } = await operator({ viewport: { width: 820, height: 1180 } });
+  const unlabelled = await page.evaluate(() => [...document.querySelectorAll('button, input, select')]
+    .filter((el) => el.offsetParent !== null || el.type === 'file')
+    .filter((el) => !(el.getAttribute('aria-label') || el.labels?.[0]?.textContent.trim() || el.textContent.trim() || el.title))
+    .map((el) => el.outerHTML.slice(0, 80)));
+  assert.deepEqual(unlabelled, []);
+  const no_overflow = await page.evaluate(() => document.documentElement.scrollWidth <= window.innerWidth + 1);
+  assert.ok(no_overflow, 'no sideways scrolling on a tablet');
+  for (const y of [0, 2000, 100000]) {
+    await page.evaluate((y) => window.scrollTo(0, y), y);
+    await page.waitForTimeout(100);
+    for (const id of ['stop-button', 'estop-button']) {
+      const box = await page.locator(tid(id)).boundingBox();
+      assert.ok(box && box.y >= 0 && box.y + box.height <= 1180 && box.height >= 40, `${id} on screen at scroll ${y}`);
+    }
+  }
+  await page.evaluate(() => window.scrollTo(0, 0));
+  await page.locator(tid('plot-pause')).click();
+  assert.equal(await page.locator(tid('plot-pause')).getAttribute('aria-pressed'), 'true');
+  const drawn = await page.evaluate(() => window.telerobot.plots.drawn.version);
+  await page.waitForTimeout(600);
+  assert.equal(await page.evaluate(() => window.telerobot.plots.drawn.version), drawn, 'paused plots do not redraw');
+  await page.locator(tid('plot-pause')).click();
+  await page.waitForTimeout(600);
+  assert.notEqual(await page.evaluate(() => window.telerobot.plots.drawn.version), drawn, 'resumed plots follow the stream');
+});
+
 it('an unreachable waypoint: the server message is shown next to Plan and in the banner', async () => {
   const { page } = await operator();
   const req = { mode: 'high', waypoints: [[0.30, 0.0, 0.34], [1.5, 0.0, 0.3]], velocity: 0.05, allowance: 0.002 };
