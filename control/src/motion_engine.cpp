@@ -233,8 +233,10 @@ void MotionEngine::observe(const rt::Measurement& m, PumpOutput& out) {
 
   if (!first && previous != m.mode) {
     if (m.mode == rt::LoopMode::estop)
-      out.events.push_back(
-          {"estop", std::nullopt, "emergency stop: servo commands are zero; reset to continue", {}});
+      out.events.push_back({"estop",
+                            active_ ? std::optional(active_->info.id) : std::nullopt,
+                            "emergency stop: servo commands are zero; reset to continue",
+                            {}});
     if (m.mode == rt::LoopMode::fault)
       out.events.push_back({"fault",
                             std::nullopt,

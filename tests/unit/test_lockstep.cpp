@@ -209,3 +209,30 @@ TEST(Lockstep, LiveIncrementsMoveTheArmAgainAfterEstopAndReset) {
   EXPECT_EQ(first.summary->stops, 2);  // at rest after increments 1 and 2 (3 is the end)
   fs::remove_all(options.records_dir);
 }
+
+TEST(Lockstep, AnIncrementAfterAnEstoppedHighLevelMotionAndResetMovesTheArm) {
+  control::EngineOptions options;
+  options.records_dir = fs::temp_directory_path() / "telerobot-test-high-estop-live";
+  options.live_idle_close_s = 0.2;
+  control::LockstepSystem system(robot(), options, robot().home);
+  const auto request = experiment("paper-high.json");
+  system.step();
+  const auto high =
+      system.engine().start_motion(request, system.engine().plan(request, system.engine().hold_position()));
+  for (int k = 0; k < 3000; ++k) system.step();  // well into the motion, thousands of samples queued
+  system.engine().estop();
+  for (int k = 0; k < 5; ++k) system.step();
+  EXPECT_EQ(system.engine().motion(high.id)->status, control::MotionStatus::stopped);
+  system.engine().reset();
+  for (int k = 0; k < 5; ++k) system.step();
+  EXPECT_EQ(system.engine().state().controller, control::ControllerState::idle);
+  const Vec3 before = system.engine().kinematics().forward(system.engine().hold_position());
+  const auto live = jog(system, 0, 1, planner::Policy::blend);
+  EXPECT_EQ(live.status, control::MotionStatus::done) << live.message;
+  const Vec3 after = system.engine().kinematics().forward(system.engine().hold_position());
+  EXPECT_NEAR((after - before).norm(), 0.005, 1e-4);
+  // And a planned motion is accepted again.
+  EXPECT_NO_THROW(
+      system.engine().start_motion(request, system.engine().plan(request, system.engine().hold_position())));
+  fs::remove_all(options.records_dir);
+}
