@@ -9,13 +9,14 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "increments.hpp"
 #include "stream_connection.hpp"
+#include "telerobot/planner/planners.hpp"
 
 namespace telerobot::ctl {
 
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
+using planner::Vec3;
 
 namespace {
 
@@ -46,9 +47,17 @@ void progress_bar(double fraction, const std::string& label) {
             << static_cast<int>(std::lround(fraction * 100)) << "% " << label << "   " << std::flush;
 }
 
-Point to_point(const json& j) {
+Vec3 to_point(const json& j) {
   if (!j.is_array() || j.size() != 3) throw CtlError("a waypoint must be [x, y, z]");
   return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+// The planner's rule (the one POST /api/v1/plans reports), so that the counts streamed live
+// are the counts planned: n = max(1, floor(L / increment)) equal increments per leg.
+planner::Increments split(const std::vector<Vec3>& waypoints, double increment_m) {
+  if (waypoints.size() < 2) throw CtlError("a path needs at least 2 waypoints");
+  if (!(increment_m > 0.0) || !std::isfinite(increment_m)) throw CtlError("increment must be > 0");
+  return planner::split_into_increments(waypoints, increment_m);
 }
 
 }  // namespace
@@ -146,22 +155,17 @@ int cmd_watch(HttpsClient& c, double rate_hz, double duration_s, bool raw_json) 
 
 int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptions& o, bool progress) {
   const json request = read_json_file(file);
-  std::vector<Point> waypoints;
+  std::vector<Vec3> waypoints;
   for (const auto& w : request.at("waypoints")) waypoints.push_back(to_point(w));
   const double increment = o.increment_m.value_or(request.value("increment", 0.01));
   const double velocity = o.velocity_m_s.value_or(request.value("velocity", 0.02));
   const std::string policy = o.policy.value_or(request.value("policy", "move_and_wait"));
   if (policy != "move_and_wait" && policy != "blend")
     throw CtlError("--policy must be move_and_wait or blend");
-  IncrementPlan plan;
-  try {
-    plan = cut_into_increments(waypoints, increment);
-  } catch (const std::invalid_argument& e) {
-    throw CtlError(e.what());
-  }
+  const planner::Increments plan = split(waypoints, increment);
 
   const json state = json::parse(c.request("GET", "/api/v1/state").body);
-  const Point here = to_point(state.at("x"));
+  const Vec3 here = to_point(state.at("x"));
   uint64_t seq = 0;
   if (auto it = state.find("increments"); it != state.end() && it->is_object())
     seq = it->value("last_seq", uint64_t{0});
@@ -169,15 +173,15 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
 
   struct Item {
     uint64_t seq;
-    Point target;
+    Vec3 target;
     bool approach;
   };
   std::vector<Item> items;
   // The approach to the first waypoint goes in increments of the same size, not counted.
-  if (distance(here, waypoints.front()) > 1e-4)
-    for (const auto& t : cut_into_increments({here, waypoints.front()}, increment).targets)
+  if ((here - waypoints.front()).norm() > 1e-4)
+    for (const auto& t : split({here, waypoints.front()}, increment).points)
       items.push_back({++seq, t, true});
-  for (const auto& t : plan.targets) items.push_back({++seq, t, false});
+  for (const auto& t : plan.points) items.push_back({++seq, t, false});
   const uint64_t first_seq = items.front().seq, last_seq = items.back().seq;
 
   boost::asio::io_context ioc;
