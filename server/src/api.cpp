@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -54,6 +55,23 @@ bool valid_motion_id(std::string_view id) {
   for (char c : id)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) return false;
   return true;
+}
+
+// A small fixed set of labels for the latency histogram: never the raw path, so that a
+// stranger's made-up URLs cannot grow the metrics.
+const char* route_class(std::string_view path) {
+  if (path == "/api/v1/health") return "health";
+  if (path == "/api/v1/login" || path == "/api/v1/logout" || path == "/api/v1/session") return "session";
+  if (path == "/api/v1/robot" || path == "/api/v1/state") return "state";
+  if (path == "/api/v1/lock") return "lock";
+  if (path == "/api/v1/plans") return "plans";
+  if (path == "/api/v1/motions") return "motions";
+  if (path.starts_with("/api/v1/motions/")) return path.ends_with("/record.csv") ? "record" : "motion";
+  if (path == "/api/v1/increments" || path == "/api/v1/heartbeat") return "increments";
+  if (path == "/api/v1/stop" || path == "/api/v1/reset" || path == "/api/v1/estop") return "stop";
+  if (path == "/metrics") return "metrics";
+  if (path.starts_with("/api/")) return "other";
+  return "static";
 }
 
 const char* kCsp =
@@ -143,9 +161,11 @@ json Api::body_json(const ApiRequest& req, bool allow_empty) const {
 }
 
 ApiResponse Api::handle(const ApiRequest& req) {
+  const auto started = std::chrono::steady_clock::now();
+  const std::string_view path = strip_query(req.target);
   ApiResponse r;
   try {
-    r = route(req, strip_query(req.target));
+    r = route(req, path);
   } catch (const HttpError& e) {
     r = error_response(e.status, e.code, e.message);
   } catch (const Error& e) {
@@ -157,6 +177,8 @@ ApiResponse Api::handle(const ApiRequest& req) {
   if (r.content_type.starts_with("application/json") && r.file.empty())
     r.headers.emplace_back("Cache-Control", "no-store");
   metrics_.count_request(r.status);
+  metrics_.observe_request_duration(
+      route_class(path), std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
   return r;
 }
 

@@ -9,6 +9,21 @@ void Metrics::count_request(int status) {
   ++requests_by_status_[status];
 }
 
+void Metrics::observe_request_duration(std::string_view route_class, double seconds) {
+  std::lock_guard lock(mutex_);
+  auto it = durations_.find(route_class);
+  if (it == durations_.end()) it = durations_.emplace(std::string(route_class), Histogram{}).first;
+  Histogram& h = it->second;
+  for (std::size_t i = 0; i < kDurationBuckets_s.size(); ++i) {
+    if (seconds <= kDurationBuckets_s[i]) {
+      ++h.buckets[i];
+      break;
+    }
+  }
+  ++h.count;
+  h.sum_s += seconds;
+}
+
 namespace {
 void family(std::ostringstream& o, const char* name, const char* type, const char* help) {
   o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
@@ -21,6 +36,24 @@ void quantiles(std::ostringstream& o, const char* name, const char* help, const 
     << name << "{quantile=\"1\"} " << p.max << '\n';
 }
 }  // namespace
+
+// Prometheus wants cumulative buckets; caller holds mutex_.
+void Metrics::render_durations(std::ostringstream& o) const {
+  family(o, "telerobot_http_request_duration_seconds", "histogram",
+         "Time to handle an HTTP request (parse, authorize, controller call, answer), by route class.");
+  for (const auto& [route, h] : durations_) {
+    uint64_t cumulative = 0;
+    for (std::size_t i = 0; i < kDurationBuckets_s.size(); ++i) {
+      cumulative += h.buckets[i];
+      o << "telerobot_http_request_duration_seconds_bucket{route=\"" << route << "\",le=\""
+        << kDurationBuckets_s[i] << "\"} " << cumulative << '\n';
+    }
+    o << "telerobot_http_request_duration_seconds_bucket{route=\"" << route << "\",le=\"+Inf\"} " << h.count
+      << '\n';
+    o << "telerobot_http_request_duration_seconds_sum{route=\"" << route << "\"} " << h.sum_s << '\n';
+    o << "telerobot_http_request_duration_seconds_count{route=\"" << route << "\"} " << h.count << '\n';
+  }
+}
 
 std::string Metrics::render(const control::LoopMetrics& loop) const {
   std::ostringstream o;
@@ -61,6 +94,9 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   o << "telerobot_stream_bytes_sent_total " << ws_bytes_sent.load() << '\n';
   family(o, "telerobot_stream_messages_received_total", "counter", "WebSocket messages received.");
   o << "telerobot_stream_messages_received_total " << ws_messages_received.load() << '\n';
+  family(o, "telerobot_stream_messages_too_large_total", "counter",
+         "Client messages over limits.max_ws_message_bytes (each closed its stream with 1009).");
+  o << "telerobot_stream_messages_too_large_total " << ws_messages_too_large.load() << '\n';
   family(o, "telerobot_telemetry_samples_total", "counter",
          "Telemetry samples received from the controller.");
   o << "telerobot_telemetry_samples_total " << telemetry_samples_in.load() << '\n';
@@ -70,6 +106,7 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   std::lock_guard lock(mutex_);
   for (const auto& [status, n] : requests_by_status_)
     o << "telerobot_http_requests_total{status=\"" << status << "\"} " << n << '\n';
+  render_durations(o);
   return o.str();
 }
 

@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <nlohmann/json.hpp>
+
 #include "api.hpp"
 #include "live_watchdog.hpp"
 #include "metrics.hpp"
@@ -50,7 +52,10 @@ void WebsocketSession::run(beast::http::request<beast::http::string_body> reques
       websocket::stream_base::timeout{secs(lim.handshake_timeout_s), secs(lim.idle_timeout_s), true});
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(beast::http::field::server, "telerobotd"); }));
-  ws_.read_message_max(lim.max_ws_message_bytes);
+  // The size limit is ours, not Beast's: Beast fails an oversized message by closing at
+  // once (1009, no word to the client), so do_read reads at most one byte past the limit
+  // and refuse_too_large answers a JSON error before closing with 1009.
+  ws_.read_message_max(0);
   if (ctx_.config.stream.socket_send_buffer_bytes > 0) {
     boost::system::error_code ec;
     beast::get_lowest_layer(ws_).socket().set_option(
@@ -73,8 +78,12 @@ void WebsocketSession::on_accept(beast::error_code ec) {
 }
 
 void WebsocketSession::do_read() {
-  ws_.async_read(buffer_,
-                 [self = shared_from_this()](beast::error_code ec, std::size_t n) { self->on_read(ec, n); });
+  // Frame by frame, never more than one byte past the limit: memory stays bounded whatever
+  // size a frame header announces.
+  const std::size_t room = ctx_.config.limits.max_ws_message_bytes + 1 - buffer_.size();
+  ws_.async_read_some(buffer_, room, [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+    self->on_read(ec, n);
+  });
 }
 
 void WebsocketSession::on_read(beast::error_code ec, std::size_t) {
@@ -82,12 +91,40 @@ void WebsocketSession::on_read(beast::error_code ec, std::size_t) {
     fail(ec, "websocket read");
     return finish();
   }
+  if (buffer_.size() > ctx_.config.limits.max_ws_message_bytes) return refuse_too_large();
+  if (!ws_.is_message_done()) return do_read();
   ++ctx_.metrics.ws_messages_received;
   const std::string text = beast::buffers_to_string(buffer_.data());
   buffer_.consume(buffer_.size());
   std::string reply = ctx_.api.handle_stream_message(who_, id_, this, text);
   if (!reply.empty()) enqueue(Outgoing{false, std::make_shared<const std::string>(std::move(reply))});
   do_read();
+}
+
+void WebsocketSession::refuse_too_large() {
+  buffer_.consume(buffer_.size());
+  ++ctx_.metrics.ws_messages_too_large;
+  spdlog::info("stream {} of {}: message over {} bytes, closing (1009)", id_, who_.identity,
+               ctx_.config.limits.max_ws_message_bytes);
+  const nlohmann::json err{{"type", "error"},
+                           {"error",
+                            {{"code", "message_too_large"},
+                             {"message", "a stream message may have at most " +
+                                             std::to_string(ctx_.config.limits.max_ws_message_bytes) +
+                                             " bytes; the stream is closed (1009)"}}}};
+  Outgoing last{false, std::make_shared<const std::string>(err.dump()), true};
+  enqueue(std::move(last));
+  closing_ = true;
+}
+
+// The rest of the refused message is still arriving: Beast's close reads and discards it
+// while it waits for the peer's close frame (bounded by the handshake timeout).
+void WebsocketSession::do_close_too_large() {
+  ws_.async_close(websocket::close_reason(websocket::close_code::too_big, "message too large"),
+                  [self = shared_from_this()](beast::error_code ec) {
+                    if (ec) fail(ec, "websocket close");
+                    self->finish();
+                  });
 }
 
 void WebsocketSession::send_telemetry(std::shared_ptr<const std::string> samples) {
@@ -104,7 +141,8 @@ void WebsocketSession::send_message(std::shared_ptr<const std::string> message) 
 
 void WebsocketSession::close() {
   net::post(ws_.get_executor(), [self = shared_from_this()] {
-    if (self->finished_) return;
+    if (self->finished_ || self->closing_) return;
+    self->closing_ = true;
     self->ws_.async_close(websocket::close_code::going_away, [self](beast::error_code ec) {
       if (ec) fail(ec, "websocket close");
     });
@@ -112,7 +150,7 @@ void WebsocketSession::close() {
 }
 
 void WebsocketSession::enqueue(Outgoing item) {
-  if (finished_) return;
+  if (finished_ || closing_) return;
   const std::size_t limit = ctx_.config.stream.send_buffer_limit_bytes;
   const std::size_t size = item.text->size() + (item.telemetry ? kTelemetryOverheadBytes : 0);
   if (item.telemetry) {
@@ -149,6 +187,7 @@ void WebsocketSession::do_write() {
     return;
   }
   writing_ = true;
+  close_after_current_ = false;
   Outgoing& front = queue_.front();
   if (front.telemetry && dropped_ > 0) {
     current_ = "{\"type\":\"dropped\",\"count\":" + std::to_string(dropped_) + "}";
@@ -163,6 +202,7 @@ void WebsocketSession::do_write() {
       current_ = *front.text;
       queued_bytes_ -= front.text->size();
     }
+    close_after_current_ = front.close_after;
     queue_.pop_front();
   }
   ws_.async_write(net::buffer(current_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
@@ -178,6 +218,10 @@ void WebsocketSession::on_write(beast::error_code ec, std::size_t bytes) {
   }
   ++ctx_.metrics.ws_messages_sent;
   ctx_.metrics.ws_bytes_sent += bytes;
+  if (close_after_current_) {
+    writing_ = false;
+    return do_close_too_large();
+  }
   do_write();
 }
 

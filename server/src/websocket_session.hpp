@@ -33,10 +33,13 @@ class WebsocketSession : public StreamClient, public std::enable_shared_from_thi
   struct Outgoing {
     bool telemetry;
     std::shared_ptr<const std::string> text;
+    bool close_after = false;  // the last message: close with 1009 once it is written
   };
   void on_accept(boost::beast::error_code ec);
   void do_read();
   void on_read(boost::beast::error_code ec, std::size_t bytes);
+  void refuse_too_large();
+  void do_close_too_large();
   void enqueue(Outgoing item);
   void do_write();
   void on_write(boost::beast::error_code ec, std::size_t bytes);
@@ -56,6 +59,8 @@ class WebsocketSession : public StreamClient, public std::enable_shared_from_thi
   std::deque<Outgoing> queue_;
   std::size_t queued_bytes_ = 0;
   bool writing_ = false;
+  bool closing_ = false;  // refused a message: nothing more is queued or read
+  bool close_after_current_ = false;
   std::string current_;   // the message being written
   uint64_t seq_ = 0;      // telemetry messages written so far
   uint64_t dropped_ = 0;  // dropped since the client was last told
