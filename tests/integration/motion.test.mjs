@@ -2,8 +2,7 @@
 // increments, and telerobotctl's other commands and errors.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { execFile, spawn } from 'node:child_process';
-import { once } from 'node:events';
+import { execFile } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 import { promisify } from 'node:util';
@@ -60,27 +59,60 @@ test('telerobotctl run: a short high-level motion end to end, summary within bou
   assert.ok(listed.json.motions.some((m) => m.id === summary.id));
 });
 
+const dist = (a, b) => Math.hypot(...a.map((v, i) => v - b[i]));
+const legsLength = (w) => w.slice(1).reduce((acc, p, i) => acc + dist(w[i], p), 0);
+
+// A live session's summary (the controller's own, measured on the arm): every increment the
+// session took is counted (the approach's too), its length is the sum of the increments', and
+// `stops` counts the reference's rests inside the session.
+function checkLiveSummary(out, approachM, legsM) {
+  assert.ok(out.summary, 'telerobotctl prints the session\'s summary');
+  expectSchema('summary', out.summary);
+  assert.equal(out.summary.mode, 'low');
+  assert.equal(out.summary.status, 'done');
+  assert.deepEqual(out.summary.increments, [out.sent]);
+  assert.ok(Math.abs(out.summary.path_length_m - (approachM + legsM)) < 1e-4,
+    `path length ${out.summary.path_length_m} m, increments add up to ${approachM + legsM} m`);
+  assert.ok(Number.isInteger(out.summary.stops) && out.summary.stops >= 0);
+  assert.ok(out.summary.max_tracking_error_m < 0.005);
+}
+
 test('the paper\'s low-level path gives 14, 17 and 15 increments, planned and streamed live', async () => {
   const file = writeJson('low.json', { mode: 'low', waypoints: PAPER_PATH, increment: 0.01, velocity: 0.05, policy: 'blend' });
   const plan = JSON.parse((await ctl(['run', file, '--dry-run'])).stdout);
   assert.deepEqual(plan.increments, [14, 17, 15]);
+  const here = JSON.parse((await ctl(['state'])).stdout).x;
   const { stdout } = await ctl(['increments', file, '--increment', '0.01', '--velocity', '0.05', '--policy', 'blend']);
   const out = JSON.parse(stdout);
   console.log(`increments (blend, 0.05 m/s): ${JSON.stringify({ ...out, summary: undefined })}; summary ${JSON.stringify(out.summary)}`);
   assert.deepEqual(out.increments, [14, 17, 15]);
   assert.ok(out.completion_time_s > 0.47 / 0.05 * 0.9);
+  const approach = dist(here, PAPER_PATH[0]);
+  checkLiveSummary(out, approach > 1e-4 ? approach : 0, legsLength(PAPER_PATH));
+  // Blend keeps the arm moving between increments: it rests at most at the path's corners
+  // (three, with the approach's), briefly.
+  assert.ok(out.summary.stops <= 3, `blend stops ${out.summary.stops} times`);
+  assert.ok(out.summary.wait_time_s < 0.5);
   await api(s, 'POST', '/api/v1/lock', { token: TOKENS.operator, body: {} });
   await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.operator });
 });
 
 test('move_and_wait waits for each increment to finish before sending the next', async () => {
-  const file = writeJson('mw.json', { mode: 'low', waypoints: [PAPER_PATH[0], [0.247, 0.034, 0.36]], increment: 0.01, velocity: 0.05 });
+  const line = [PAPER_PATH[0], [0.247, 0.034, 0.36]];
+  const file = writeJson('mw.json', { mode: 'low', waypoints: line, increment: 0.01, velocity: 0.05 });
   await ctl(['increments', file, '--policy', 'blend', '--velocity', '0.05']);  // to the start
+  const here = JSON.parse((await ctl(['state'])).stdout).x;
   const t0 = Date.now();
   const { stdout } = await ctl(['increments', file, '--policy', 'move_and_wait', '--velocity', '0.05']);
   const out = JSON.parse(stdout);
+  console.log(`increments (move_and_wait): sent ${out.sent}, summary ${JSON.stringify(out.summary)}`);
   assert.deepEqual(out.increments, [2]);
   assert.ok(Date.now() - t0 > 400);
+  const approach = dist(here, line[0]);
+  checkLiveSummary(out, approach > 1e-4 ? approach : 0, legsLength(line));
+  // The arm rests after every increment but the last (the session ends there).
+  assert.equal(out.summary.stops, out.sent - 1);
+  assert.ok(out.summary.wait_time_s > 0);
 });
 
 test('telerobotctl state, lock, unlock, stop, estop, reset; errors are the server\'s message and exit 1', async () => {
@@ -98,20 +130,4 @@ test('telerobotctl state, lock, unlock, stop, estop, reset; errors are the serve
   await assert.rejects(ctl(['record', 'm-999999']), (e) => e.code === 1 && /no motion/.test(e.stderr));
   const { stdout } = await ctl(['watch', '--rate', '20', '--duration', '0.5']);
   assert.ok(stdout.split('\n').filter((l) => l.startsWith('cycle=')).length >= 5);
-});
-
-test('SIGTERM during a motion brings the arm to rest, finishes the record and exits 0', async () => {
-  const s2 = await (await import('./lib/server.mjs')).startServer();
-  await api(s2, 'POST', '/api/v1/lock', { token: TOKENS.operator, body: {} });
-  const m = await api(s2, 'POST', '/api/v1/motions', { token: TOKENS.operator, body: { mode: 'high', waypoints: PAPER_PATH, velocity: 0.05 } });
-  assert.equal(m.status, 201);
-  await sleep(1500);
-  s2.proc.kill('SIGTERM');
-  const [code] = await once(s2.proc, 'exit');
-  assert.equal(code, 0);
-  const records = fs.readdirSync(path.join(s2.dataDir, 'records'));
-  assert.ok(records.length >= 1, 'the record stays in the data directory');
-  const text = fs.readFileSync(path.join(s2.dataDir, 'records', records.find((f) => f.includes(m.json.id)) ?? records[0]), 'utf8');
-  assert.ok(text.endsWith('\n'), 'the last row is complete');
-  fs.rmSync(s2.dir, { recursive: true, force: true });
 });

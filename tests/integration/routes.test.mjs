@@ -167,6 +167,27 @@ test('metrics are Prometheus text with loop, connection and stream figures', asy
   }
 });
 
+test('metrics have a request-latency histogram by route class, cumulative, made-up paths folded', async () => {
+  for (const p of ['/api/v1/state', '/api/v1/state', '/api/v1/motions/m-424242', '/api/v1/no-such-route-xyz']) {
+    await api(s, 'GET', p, { token: TOKENS.observer });
+  }
+  const r = await api(s, 'GET', '/metrics', { token: TOKENS.observer });
+  const series = (route) => r.body.split('\n').filter((l) => l.startsWith(`telerobot_http_request_duration_seconds_bucket{route="${route}",`))
+    .map((l) => Number(l.split(' ').at(-1)));
+  assert.match(r.body, /# TYPE telerobot_http_request_duration_seconds histogram/);
+  for (const route of ['state', 'motion', 'other']) {
+    const b = series(route);
+    assert.ok(b.length >= 2, `buckets for ${route}`);
+    for (let i = 1; i < b.length; i++) assert.ok(b[i] >= b[i - 1], `${route}: cumulative`);
+    const count = Number(r.body.match(new RegExp(`telerobot_http_request_duration_seconds_count\\{route="${route}"\\} (\\d+)`))[1]);
+    assert.equal(b.at(-1), count, `${route}: +Inf bucket is the count`);
+  }
+  assert.ok(!r.body.includes('no-such-route-xyz'), 'paths never become labels');
+  const state = r.body.match(/telerobot_http_request_duration_seconds_sum\{route="state"\} ([0-9.e-]+)/)[1];
+  const count = r.body.match(/telerobot_http_request_duration_seconds_count\{route="state"\} (\d+)/)[1];
+  console.log(`latency: GET state ${count} requests, mean ${(Number(state) / Number(count) * 1e6).toFixed(0)} µs`);
+});
+
 test('static console files: index, vendor packages only, no traversal, content types and CSP', async () => {
   const index = await api(s, 'GET', '/');
   assert.equal(index.status, 200);

@@ -27,9 +27,10 @@ function deepMerge(a, b) {
   return a;
 }
 
-export async function startServer({ config = {}, env = {} } = {}) {
-  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'telerobot-it-'));
-  fs.mkdirSync(path.join(dir, 'config'));
+// `dir`: start on the config and data of an earlier server (stopped with {keep: true}).
+export async function startServer({ config = {}, env = {}, dir: reuse } = {}) {
+  const dir = reuse ?? fs.mkdtempSync(path.join(os.tmpdir(), 'telerobot-it-'));
+  fs.mkdirSync(path.join(dir, 'config'), { recursive: true });
   const tokenFile = path.join(dir, 'tokens.json');
   fs.writeFileSync(tokenFile, JSON.stringify({
     tokens: [
@@ -70,11 +71,15 @@ export async function startServer({ config = {}, env = {} } = {}) {
   const server = {
     url, port, ca, caPath, dir, dataDir, proc,
     stdout: () => stdout, stderr: () => stderr,
-    async stop() {
-      if (proc.exitCode !== null) return proc.exitCode;
-      proc.kill('SIGTERM');
-      const [code] = await once(proc, 'exit');
-      fs.rmSync(dir, { recursive: true, force: true });
+    // SIGTERM; resolves the exit code (null when killed by a signal). `keep` leaves the
+    // directory for a restart.
+    async stop({ keep = false } = {}) {
+      let code = proc.exitCode;
+      if (code === null && proc.signalCode === null) {
+        proc.kill('SIGTERM');
+        [code] = await once(proc, 'exit');
+      }
+      if (!keep) fs.rmSync(dir, { recursive: true, force: true });
       return code;
     },
   };

@@ -1,0 +1,126 @@
+// Records across restarts: a finished motion is listed with its summary and a complete record
+// after telerobotd restarts on the same data directory, and SIGTERM during a motion brings the
+// arm to rest, finishes the record (status `stopped`) and exits 0.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { startServer, api, TOKENS, PAPER_PATH, sleep } from './lib/server.mjs';
+import { expectSchema } from './lib/schemas.mjs';
+
+const op = TOKENS.operator;
+
+async function waitMotion(s, id, done, timeoutMs = 30000) {
+  const t0 = Date.now();
+  for (;;) {
+    const r = await api(s, 'GET', `/api/v1/motions/${id}`, { token: op });
+    if (done(r.json)) return r.json;
+    if (Date.now() - t0 > timeoutMs) throw new Error(`motion ${id}: ${JSON.stringify(r.json)}`);
+    await sleep(100);
+  }
+}
+
+// The record's figures: rows, first and last cycle, gaps between consecutive cycles, and the
+// speeds of the reference and of the measured point over the last cycle (m/s).
+function recordFigures(csv) {
+  assert.ok(csv.endsWith('\n'), 'the last row is complete');
+  const lines = csv.trim().split('\n');
+  const header = lines[0].split(',');
+  for (const col of ['cycle', 't', 'q_ref_1', 'q_1', 'x_ref', 'y_ref', 'z_ref', 'x', 'y', 'z']) assert.ok(header.includes(col), col);
+  const ix = ['x', 'y', 'z'].map((c) => header.indexOf(c));
+  const ir = ['x_ref', 'y_ref', 'z_ref'].map((c) => header.indexOf(c));
+  const rows = lines.slice(1).map((l) => l.split(',').map(Number));
+  for (const r of rows) assert.equal(r.length, header.length, 'every row has every column');
+  let gaps = 0;
+  for (let i = 1; i < rows.length; i++) if (rows[i][0] !== rows[i - 1][0] + 1) gaps++;
+  const a = rows.at(-2); const b = rows.at(-1);
+  const dt = b[header.indexOf('t')] - a[header.indexOf('t')];
+  const endSpeed = Math.hypot(...ix.map((k) => a[k] - b[k])) / dt;
+  const endRefSpeed = Math.hypot(...ir.map((k) => a[k] - b[k])) / dt;
+  return { rows: rows.length, first: rows[0][0], last: b[0], gaps, endSpeed, endRefSpeed };
+}
+
+test('a finished motion survives a restart: listed with its summary, record complete', async () => {
+  const s1 = await startServer();
+  let dir = s1.dir;
+  try {
+    assert.equal((await api(s1, 'POST', '/api/v1/lock', { token: op, body: {} })).status, 200);
+    const m = await api(s1, 'POST', '/api/v1/motions', { token: op, body: { mode: 'high', waypoints: PAPER_PATH.slice(0, 2), velocity: 0.08 } });
+    assert.equal(m.status, 201, m.body);
+    const before = await waitMotion(s1, m.json.id, (j) => j.status !== 'queued' && j.status !== 'running');
+    assert.equal(before.status, 'done');
+    const csv1 = (await api(s1, 'GET', `/api/v1/motions/${m.json.id}/record.csv`, { token: op })).body;
+    const t0 = Date.now();
+    assert.equal(await s1.stop({ keep: true }), 0, 'SIGTERM: exit 0');
+    const stopMs = Date.now() - t0;
+
+    const s2 = await startServer({ dir });
+    dir = null;
+    try {
+      const list = await api(s2, 'GET', '/api/v1/motions', { token: TOKENS.observer });
+      expectSchema('motion_list', list.json);
+      const listed = list.json.motions.find((x) => x.id === m.json.id);
+      assert.ok(listed, `${m.json.id} is listed after the restart: ${list.body}`);
+      assert.equal(listed.status, 'done');
+      const after = await api(s2, 'GET', `/api/v1/motions/${m.json.id}`, { token: TOKENS.observer });
+      expectSchema('motion_info', after.json);
+      assert.deepEqual(after.json.summary, before.summary, 'the same summary');
+      const rec = await api(s2, 'GET', `/api/v1/motions/${m.json.id}/record.csv`, { token: TOKENS.observer });
+      assert.equal(rec.status, 200);
+      assert.equal(rec.headers['x-record-complete'], 'true');
+      assert.equal(rec.body, csv1, 'the same record');
+      const f = recordFigures(rec.body);
+      console.log(`restart: exit 0 after ${stopMs} ms; after restart ${m.json.id} listed "${listed.status}", summary identical, record ${f.rows} rows, cycles ${f.first}..${f.last}, gaps ${f.gaps}, summary samples ${after.json.summary.samples}`);
+      assert.equal(f.gaps, 0);
+      assert.ok(f.rows >= after.json.summary.samples);
+      // New motions do not reuse the old ids.
+      await api(s2, 'POST', '/api/v1/lock', { token: op, body: {} });
+      const next = await api(s2, 'POST', '/api/v1/motions', { token: op, body: { mode: 'high', waypoints: [PAPER_PATH[1], PAPER_PATH[0]], velocity: 0.1 } });
+      assert.equal(next.status, 201, next.body);
+      assert.notEqual(next.json.id, m.json.id);
+      assert.ok(next.json.id > m.json.id, `${next.json.id} after ${m.json.id}`);
+    } finally {
+      assert.equal(await s2.stop(), 0);
+    }
+  } finally {
+    if (dir) await s1.stop();
+  }
+});
+
+test('SIGTERM during a motion: the arm comes to rest, the record is finished with status stopped, exit 0', async () => {
+  const s1 = await startServer();
+  let dir = s1.dir;
+  try {
+    await api(s1, 'POST', '/api/v1/lock', { token: op, body: {} });
+    const m = await api(s1, 'POST', '/api/v1/motions', { token: op, body: { mode: 'high', waypoints: PAPER_PATH, velocity: 0.05 } });
+    assert.equal(m.status, 201, m.body);
+    // Past the approach, into the path itself.
+    await waitMotion(s1, m.json.id, (j) => j.status === 'running' && j.progress > 0.15);
+    const t0 = Date.now();
+    assert.equal(await s1.stop({ keep: true }), 0, 'SIGTERM during a motion: exit 0');
+    const stopMs = Date.now() - t0;
+
+    const s2 = await startServer({ dir });
+    dir = null;
+    try {
+      const info = await api(s2, 'GET', `/api/v1/motions/${m.json.id}`, { token: TOKENS.observer });
+      assert.equal(info.status, 200, info.body);
+      expectSchema('motion_info', info.json);
+      assert.equal(info.json.status, 'stopped', JSON.stringify(info.json));
+      assert.ok(info.json.summary, 'the stopped motion has its summary');
+      assert.equal(info.json.summary.status, 'stopped');
+      const rec = await api(s2, 'GET', `/api/v1/motions/${m.json.id}/record.csv`, { token: TOKENS.observer });
+      assert.equal(rec.status, 200);
+      assert.equal(rec.headers['x-record-complete'], 'true');
+      const f = recordFigures(rec.body);
+      console.log(`SIGTERM mid-motion: exit 0 after ${stopMs} ms; after restart ${m.json.id} "${info.json.status}" ("${info.json.message ?? ''}"), completion ${info.json.summary.completion_time_s} s of ${info.json.summary.planned_duration_s} s planned, record ${f.rows} rows, cycles ${f.first}..${f.last}, gaps ${f.gaps}, speed in its last cycle: reference ${(f.endRefSpeed * 1e3).toFixed(3)} mm/s, measured ${(f.endSpeed * 1e3).toFixed(3)} mm/s`);
+      assert.equal(f.gaps, 0);
+      assert.ok(f.rows >= info.json.summary.samples, `${f.rows} rows for ${info.json.summary.samples} samples`);
+      assert.ok(f.endRefSpeed < 0.001, `the record ends with the reference at rest (${f.endRefSpeed} m/s)`);
+      assert.ok(f.endSpeed < 0.005, `and the arm all but at rest (${f.endSpeed} m/s)`);
+      assert.ok(info.json.summary.completion_time_s > 0 && info.json.summary.completion_time_s < info.json.summary.planned_duration_s);
+    } finally {
+      assert.equal(await s2.stop(), 0);
+    }
+  } finally {
+    if (dir) await s1.stop();
+  }
+});
