@@ -45,6 +45,7 @@ void MotionEngine::push_command(const rt::Command& command) {
   if (!fifos_.command.push(command)) {
     throw Error(ErrorKind::internal, "controller_not_running", "the control loop is not taking commands");
   }
+  ++commands_pushed_;
 }
 
 PlanResult MotionEngine::plan(const planner::MotionRequest& request, const JointArray& from) const {
@@ -147,6 +148,7 @@ MotionInfo MotionEngine::start_motion(const planner::MotionRequest& request, Pla
 void MotionEngine::stop(const std::string& reason) {
   push_command({rt::CommandType::stop, 0, 0, 0.0});
   stop_pending_ = true;
+  stop_command_ = commands_pushed_;
   if (active_ && !active_->stopping) {
     active_->stopping = true;
     active_->stop_message = reason;
@@ -247,14 +249,14 @@ void MotionEngine::observe(const rt::Measurement& m, PumpOutput& out) {
       out.events.push_back({"reset", std::nullopt, "reset: holding where the arm is", {}});
     }
   }
-  if (stop_pending_ && m.mode != rt::LoopMode::stopping && previous == rt::LoopMode::stopping) {
+  // The stop has taken effect once the loop has taken it and is no longer decelerating.
+  if (stop_pending_ && m.commands >= stop_command_ && m.mode != rt::LoopMode::stopping) {
+    stop_pending_ = false;
     out.events.push_back({"stopped",
                           active_ ? std::optional(active_->info.id) : std::nullopt,
                           "stopped: the arm is at rest and holding",
                           {}});
   }
-  if (stop_pending_ && m.mode != rt::LoopMode::stopping && m.mode != rt::LoopMode::track)
-    stop_pending_ = false;
   if (active_) track(*active_, m, x_ref, x, out);
 }
 

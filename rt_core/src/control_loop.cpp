@@ -57,7 +57,7 @@ void ControlLoop::handle_command(const Command& command) noexcept {
       mode_ = LoopMode::track;
       return;
     case CommandType::stop:
-      if (mode_ == LoopMode::track || (mode_ == LoopMode::hold && remaining_ > 0)) begin_stop();
+      if (mode_ == LoopMode::track) begin_stop();
       cancelled_tag_ = active_tag_;
       return;
     case CommandType::hold:
@@ -170,7 +170,10 @@ void ControlLoop::cycle(const CycleTiming& timing) noexcept {
     handle_command(Command{CommandType::estop, 0, 0, 0.0});
   }
   Command command;
-  while (fifos_.command.pop(command)) handle_command(command);
+  while (fifos_.command.pop(command)) {
+    handle_command(command);
+    ++commands_;
+  }
 
   discard_cancelled();
   read_position();
@@ -219,6 +222,7 @@ void ControlLoop::cycle(const CycleTiming& timing) noexcept {
   m.wake_latency_ns = timing.wake_latency_ns;
   m.compute_ns = timing.previous_compute_ns;
   m.skipped_periods = timing.skipped_periods;
+  m.commands = commands_;
   if (!fifos_.output.push(m)) ++output_overflows_;
   ++cycle_;
 }

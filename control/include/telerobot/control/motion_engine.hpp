@@ -99,6 +99,8 @@ class MotionEngine {
   std::vector<Event> pending_events_;
   uint64_t underruns_ = 0;
   bool stop_pending_ = false;
+  uint32_t commands_pushed_ = 0;  // compared with Measurement::commands
+  uint32_t stop_command_ = 0;     // commands_pushed_ once the last stop was pushed
 };
 
 }  // namespace telerobot::control

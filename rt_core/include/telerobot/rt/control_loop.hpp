@@ -67,6 +67,7 @@ class ControlLoop {
   JointArray qd_ref_previous_{};
   JointArray stop_deceleration_{};  // rad/s^2 per joint during a controlled stop
   uint32_t estop_seen_ = 0;
+  uint32_t commands_ = 0;
   uint64_t underruns_ = 0;
   uint64_t output_overflows_ = 0;
 };

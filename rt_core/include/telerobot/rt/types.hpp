@@ -63,6 +63,7 @@ struct Measurement {
   int32_t wake_latency_ns = 0;  // 0 in lockstep
   int32_t compute_ns = 0;       // 0 in lockstep
   uint32_t skipped_periods = 0;
+  uint32_t commands = 0;  // commands taken from FIFO_CMD so far: tells the producer what took effect
 };
 
 static_assert(std::is_trivially_copyable_v<Command>);
