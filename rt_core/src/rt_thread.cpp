@@ -1,8 +1,10 @@
 #include "telerobot/rt/rt_thread.hpp"
 
+#include <fcntl.h>
 #include <sched.h>
 #include <sys/mman.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
@@ -61,6 +63,14 @@ void RtThread::start() {
   if (options_.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
     why = std::string("mlockall failed: ") + std::strerror(errno);
   }
+  if (options_.cpu_dma_latency_us >= 0 && pm_qos_fd_ < 0) {
+    pm_qos_fd_ = ::open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
+    const int32_t value = options_.cpu_dma_latency_us;
+    if (pm_qos_fd_ >= 0 && ::write(pm_qos_fd_, &value, sizeof value) != static_cast<ssize_t>(sizeof value)) {
+      ::close(pm_qos_fd_);
+      pm_qos_fd_ = -1;
+    }
+  }
   pthread_attr_t attr;
   pthread_attr_init(&attr);
   pthread_attr_setstacksize(&attr, 1024 * 1024);
@@ -111,6 +121,10 @@ void RtThread::stop() {
   pthread_join(thread_, nullptr);
   started_ = false;
   running_ = false;
+  if (pm_qos_fd_ >= 0) {
+    ::close(pm_qos_fd_);
+    pm_qos_fd_ = -1;
+  }
 }
 
 void* RtThread::entry(void* self) noexcept {

@@ -23,6 +23,9 @@ struct RtThreadOptions {
   int cpu = -1;       // pin to this CPU, -1 for none
   bool lock_memory = true;
   bool require_realtime = false;  // throw instead of falling back to a normal thread
+  // Ask the kernel (PM QoS, /dev/cpu_dma_latency) to keep the CPUs out of deep idle states
+  // while the loop runs: waking from them costs tens of microseconds. -1 leaves it alone.
+  int cpu_dma_latency_us = 0;
 };
 
 class RtThread {
@@ -55,6 +58,7 @@ class RtThread {
   std::atomic<bool> running_{false};
   std::atomic<bool> stop_requested_{false};
   bool started_ = false;
+  int pm_qos_fd_ = -1;  // held open for as long as the request should last
   bool realtime_ = false;
   std::string warning_;
   LoopStats stats_;
