@@ -62,7 +62,8 @@ export async function startServer({ config = {}, env = {}, dir: reuse } = {}) {
       if (m && /^ca: .*$/m.test(stdout)) resolve(m[1]);
     });
     proc.on('exit', (code) => reject(new Error(`telerobotd exited ${code}: ${stderr}`)));
-    setTimeout(() => reject(new Error(`telerobotd did not start: ${stdout} ${stderr}`)), 20000);
+    // unref: a pending start timer must not keep the test process alive after the suite.
+    setTimeout(() => reject(new Error(`telerobotd did not start: ${stdout} ${stderr}`)), 20000).unref();
   });
   const url = await ready;
   const caPath = stdout.match(/^ca: (.*)$/m)[1];
