@@ -367,3 +367,39 @@ it('an unreachable waypoint: the server message is shown next to Plan and in the
   assert.ok(await page.locator(tid('error-banner')).isVisible());
   assert.ok((await page.locator(tid('error-banner')).textContent()).includes(message));
 });
+
+it('a low-mode motion file (blend, 3 waypoints) imports, runs, and shows its increments per leg in the history', async () => {
+  const { page, errors } = await operator();
+  await take_lock(page);
+  // Legs of 0.05 m and 0.03 m, cut into live increments of about 0.01 m each.
+  const req = { mode: 'low', waypoints: [[0.30, 0.0, 0.34], [0.30, 0.04, 0.31], [0.27, 0.04, 0.31]], increment: 0.01, velocity: 0.02, policy: 'blend' };
+  const legs = [0.05, 0.03];
+  await import_request(page, req, 'low-blend.json');
+  assert.equal(await page.locator(tid('mode-select')).inputValue(), 'low');
+  assert.equal(await page.locator(tid('policy-select')).inputValue(), 'blend');
+  assert.equal(await page.locator(tid('increment-input')).inputValue(), '0.01');
+  assert.equal(await page.locator(`${tid('waypoints-table')} tbody tr`).count(), 3);
+
+  await page.locator(tid('plan-button')).click();
+  await page.locator(tid('plan-info')).filter({ hasText: 'Planned' }).waitFor({ timeout: 20000 });
+  const planned = (await page.locator(tid('plan-info')).textContent()).match(/increments ([\d /]+)/);
+  assert.ok(planned, 'the plan shows its increments per leg');
+  const planned_incs = planned[1].trim().split(' / ').map(Number);
+  const planned_s = Number(await page.locator(tid('plan-info')).getAttribute('data-duration'));
+
+  await page.locator(tid('execute-button')).click();
+  const progress = page.locator(tid('motion-progress-text'));
+  await progress.filter({ hasText: ': done' }).waitFor({ timeout: 60000 + planned_s * 1000 });
+  const id = (await progress.textContent()).split(':')[0].trim();
+  const row = page.locator(`${tid('motion-row')}[data-motion-id="${id}"][data-status=done]`);
+  await row.waitFor({ timeout: 10000 });
+  assert.equal(await row.locator('td').nth(1).textContent(), 'low');
+  const incs = (await row.locator(tid('motion-increments')).textContent()).split(' / ').map(Number);
+  assert.equal(incs.length, legs.length, `one count per leg: ${incs}`);
+  incs.forEach((n, i) => {
+    assert.ok(Number.isInteger(n) && Math.abs(n - legs[i] / req.increment) <= 1, `leg ${i}: ${n} increments for ${legs[i]} m`);
+  });
+  assert.deepEqual(incs, planned_incs, 'the run used the planned increments');
+  assert.ok(Number(await row.locator(tid('motion-completion')).textContent()) > 0, 'completion time in the summary');
+  assert.deepEqual(errors, []);
+});

@@ -65,7 +65,11 @@ try {
     const p = (window.__perf = { frames: [], long: [], long_at: [], loaf: [], last: performance.now(), t0: performance.now(), msgs0: window.telerobot.stream.messages, samples0: window.telerobot.telemetry.samples });
     new PerformanceObserver((list) => { for (const e of list.getEntries()) { p.long.push(e.duration); p.long_at.push(Math.round((e.startTime - p.t0) / 100) / 10); } }).observe({ type: 'longtask' });
     // Long animation frames (script + style + layout + paint of one frame over 50 ms), where supported.
-    try { new PerformanceObserver((list) => { for (const e of list.getEntries()) p.loaf.push(e.duration); }).observe({ type: 'long-animation-frame' }); } catch { /* older Chromium */ }
+    try { new PerformanceObserver((list) => { for (const e of list.getEntries()) { p.loaf.push(e.duration); if (e.duration > 40) (p.loaf_detail ||= []).push({ at_s: Math.round((e.startTime - p.t0) / 100) / 10, ms: Math.round(e.duration), blocking_ms: Math.round(e.blockingDuration || 0), render_ms: Math.round(e.renderStart ? e.startTime + e.duration - e.renderStart : 0), style_layout_ms: Math.round(e.styleAndLayoutStart ? e.startTime + e.duration - e.styleAndLayoutStart : 0), scripts: (e.scripts || []).map((s) => ({ ms: Math.round(s.duration), invoker: s.invoker, src: (s.sourceURL || '').split('/').pop() + ':' + s.sourceCharPosition, fn: s.sourceFunctionName, layout_ms: Math.round(s.forcedStyleAndLayoutDuration || 0) })) }); } }).observe({ type: 'long-animation-frame' }); } catch { /* older Chromium */ }
+    // Layout changes that resize the plots or the 3D view (each costs uPlot/WebGL a full rebuild).
+    p.resizes = [];
+    const ro = new ResizeObserver((es) => { for (const e of es) p.resizes.push({ at_s: Math.round((performance.now() - p.t0) / 100) / 10, el: e.target.dataset.testid, w: Math.round(e.contentRect.width), h: Math.round(e.contentRect.height) }); });
+    for (const id of ['plot-joints', 'view-3d']) ro.observe(document.querySelector(`[data-testid="${id}"]`));
     const tick = (t) => { p.frames.push(t - p.last); p.last = t; if (!p.stop) requestAnimationFrame(tick); };
     requestAnimationFrame(tick);
   });
@@ -94,7 +98,7 @@ try {
     const p = window.__perf;
     p.stop = true;
     const el = (performance.now() - p.t0) / 1000;
-    return { frames: p.frames.slice(1), long: p.long, long_at: p.long_at, loaf: p.loaf, elapsed_s: el,
+    return { frames: p.frames.slice(1), long: p.long, long_at: p.long_at, loaf: p.loaf, loaf_detail: p.loaf_detail || [], resizes: p.resizes.slice(0, 50), scroll: [document.documentElement.scrollHeight, innerHeight, document.documentElement.clientWidth], elapsed_s: el,
       msgs: window.telerobot.stream.messages - p.msgs0, samples: window.telerobot.telemetry.samples - p.samples0,
       dropped: window.telerobot.dropped, gaps: window.telerobot.gaps };
   });
@@ -113,7 +117,7 @@ try {
       over_50ms: frames.filter((f) => f > 50).length,
     },
     long_tasks: { at_s: p.long_at, count: p.long.length, max_ms: p.long.length ? Math.max(...p.long) : 0, total_ms: p.long.reduce((a, b) => a + b, 0) },
-    long_animation_frames: { count: p.loaf.length, max_ms: p.loaf.length ? Math.max(...p.loaf) : 0 },
+    long_animation_frames: { count: p.loaf.length, max_ms: p.loaf.length ? Math.max(...p.loaf) : 0, over_40ms: p.loaf_detail },
     main_thread_busy: {
       // Fractions of wall time the renderer's main thread spent on tasks, script, layout, style.
       task: Math.round(((heap_end.task_s - heap_start.task_s) / p.elapsed_s) * 1000) / 1000,
@@ -132,6 +136,7 @@ try {
       max_sampled: heap_series.length ? Math.max(...heap_series.map((h) => h.used_mb)) : null,
       series: heap_series,
     },
+    layout: { resizes: p.resizes, page_scroll_height_viewport_client_width: p.scroll },
     dom_nodes: { start: heap_start.nodes, end: heap_end.nodes },
     event_listeners: { start: heap_start.listeners, end: heap_end.listeners },
     how: 'headless Chromium (Debian), software rendering; fps from rAF intervals, long tasks from PerformanceObserver(longtask), heap from CDP Performance.getMetrics after HeapProfiler.collectGarbage',

@@ -56,35 +56,65 @@ export class History {
     }
   }
 
+  /** Updates the table in place: rows are kept by motion id, and only a row whose figures changed
+   *  is rewritten, so a refresh after each motion touches one or two rows, not the whole table. */
   render(motions) {
-    const rows = motions.map((m) => {
+    this.rows ??= new Map(); // id -> {tr, sig}
+    const want = [];
+    const keep = new Set();
+    for (const m of motions) {
       const s = m.summary ?? {};
-      const tr = document.createElement('tr');
-      tr.dataset.testid = 'motion-row';
-      tr.dataset.motionId = m.id;
-      tr.dataset.status = m.status ?? '';
-      tr.append(cell(m.id), cell(m.mode ?? s.mode ?? '–'), cell(m.status ?? '–'),
-        cell(f(s.completion_time_s, 1, 2)), cell(f(s.path_length_m, 1, 3)),
-        cell(f(s.max_tracking_error_m, 1000, 2)), cell(f(s.rms_tracking_error_m, 1000, 2)),
-        cell(Array.isArray(s.increments) ? s.increments.join(' / ') : '–'));
-      tr.cells[3].dataset.testid = 'motion-completion';
-      tr.title = (m.message ? m.message + '\n' : '') + (Object.keys(s).length ? 'Summary: ' + JSON.stringify(s) : 'No summary yet');
-      const td = document.createElement('td'); td.className = 'actions';
-      const a = document.createElement('a');
-      a.href = this.api.record_url(m.id);
-      a.download = `motion-${m.id}.csv`;
-      a.textContent = 'CSV';
-      a.dataset.testid = 'motion-csv';
-      a.setAttribute('aria-label', `download the record of motion ${m.id} as CSV`);
-      const b = document.createElement('button');
-      b.type = 'button'; b.textContent = 'Plot'; b.dataset.testid = 'motion-open';
-      b.setAttribute('aria-label', `open the record of motion ${m.id} in the plots`);
-      b.addEventListener('click', () => this.open(m.id, b));
-      td.append(a, b);
-      tr.appendChild(td);
-      return tr;
-    });
-    this.tbody.replaceChildren(...rows);
+      const sig = JSON.stringify([m.mode, m.status, m.message, s]);
+      let row = this.rows.get(m.id);
+      if (!row) { row = { tr: this.make_row(m.id), sig: null }; this.rows.set(m.id, row); }
+      if (row.sig !== sig) { this.fill_row(row.tr, m, s); row.sig = sig; }
+      keep.add(m.id);
+      want.push(row.tr);
+    }
+    for (const [id, row] of this.rows) if (!keep.has(id)) { row.tr.remove(); this.rows.delete(id); }
+    // Put the rows in order, moving only those that are out of place (usually: one new row at the top).
+    let at = this.tbody.firstElementChild;
+    for (const tr of want) {
+      if (tr === at) { at = at.nextElementSibling; continue; }
+      this.tbody.insertBefore(tr, at);
+    }
+    while (at) { const next = at.nextElementSibling; at.remove(); at = next; }
+  }
+
+  make_row(id) {
+    const tr = document.createElement('tr');
+    tr.dataset.testid = 'motion-row';
+    tr.dataset.motionId = id;
+    for (let i = 0; i < 8; i++) tr.appendChild(cell(''));
+    tr.cells[3].dataset.testid = 'motion-completion';
+    tr.cells[7].dataset.testid = 'motion-increments';
+    const td = document.createElement('td'); td.className = 'actions';
+    const a = document.createElement('a');
+    a.href = this.api.record_url(id);
+    a.download = `motion-${id}.csv`;
+    a.textContent = 'CSV';
+    a.dataset.testid = 'motion-csv';
+    a.setAttribute('aria-label', `download the record of motion ${id} as CSV`);
+    const b = document.createElement('button');
+    b.type = 'button'; b.textContent = 'Plot'; b.dataset.testid = 'motion-open';
+    b.setAttribute('aria-label', `open the record of motion ${id} in the plots`);
+    b.addEventListener('click', () => this.open(id, b));
+    td.append(a, b);
+    tr.appendChild(td);
+    return tr;
+  }
+
+  fill_row(tr, m, s) {
+    tr.dataset.status = m.status ?? '';
+    const texts = [m.id, m.mode ?? s.mode ?? '–', m.status ?? '–',
+      f(s.completion_time_s, 1, 2), f(s.path_length_m, 1, 3),
+      f(s.max_tracking_error_m, 1000, 2), f(s.rms_tracking_error_m, 1000, 2),
+      Array.isArray(s.increments) ? s.increments.join(' / ') : '–'];
+    for (let i = 0; i < texts.length; i++) {
+      const c = tr.cells[i], v = String(texts[i]);
+      if (c.textContent !== v) c.textContent = v;
+    }
+    tr.title = (m.message ? m.message + '\n' : '') + (Object.keys(s).length ? 'Summary: ' + JSON.stringify(s) : 'No summary yet');
   }
 
   async open(id, btn) {

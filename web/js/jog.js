@@ -89,6 +89,13 @@ export class Jog {
     }
   }
 
+  /** A low-mode motion runs as live increments on the server, under the same watchdog as jogging:
+   *  the page must keep sending heartbeats while it runs, or the server halts it after 0.5 s. */
+  keep_alive() {
+    this.last_activity = performance.now();
+    if (this.hb_timer) this.d.stream.heartbeat(); else this.start_heartbeat();
+  }
+
   start_heartbeat() {
     if (this.hb_timer) return;
     this.d.stream.heartbeat();

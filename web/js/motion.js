@@ -118,7 +118,9 @@ export class MotionPanel {
     btn.disabled = true;
     try {
       await this.app.ensure_lock();
+      if (req.mode === 'low') this.app.jog.keep_alive();
       const res = await api.execute(req);
+      if (req.mode === 'low') this.app.jog.keep_alive();
       const seen = this.started.has(res.id);
       this.motion = { id: res.id, planned_duration_s: (res.planned_duration_s ?? this.last_plan?.planned_duration_s ?? 0) + (res.approach_duration_s ?? 0) || null,
         t0: seen ? this.started.get(res.id) : null, started: seen };

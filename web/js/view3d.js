@@ -9,6 +9,13 @@ const TRAIL_CAP = 6000;      // points; the trail is a ring, oldest points drop
 const TRAIL_MIN_STEP_M = 5e-4;
 
 const MIN_RENDER_MS = 30;    // the arm view renders at most ~33 times a second; the plots keep the display rate
+// With software WebGL (SwiftShader, llvmpipe) each arm-view frame is rasterised on the CPU by the GPU
+// process, and the page's next commit waits for that frame to be read back: a 3D frame made the
+// commit twice as long (p50 11 ms against 6 ms) and was behind the one main-thread task over 50 ms
+// at 100 Hz telemetry. So in software mode the view renders at most 20 times a second, with
+// per-vertex (Lambert) shading instead of per-pixel PBR, and at 0.75 of a CSS pixel.
+const MIN_RENDER_MS_SOFTWARE = 50;
+const SOFTWARE_PIXEL_RATIO = 0.75;
 const POSE_EPS_RAD = 2e-6;   // encoder-level jitter does not cost a render
 
 /** 'none', 'software' (SwiftShader and the like) or 'gpu'. */
@@ -48,7 +55,9 @@ export class View3D {
     el.dataset.webgl = kind;
     // Software WebGL rasterises on the CPU: no multisampling, one pixel a CSS pixel.
     this.renderer = new THREE.WebGLRenderer({ antialias: kind === 'gpu' });
-    this.renderer.setPixelRatio(kind === 'gpu' ? Math.min(window.devicePixelRatio || 1, 2) : 1);
+    this.renderer.setPixelRatio(kind === 'gpu' ? Math.min(window.devicePixelRatio || 1, 2) : SOFTWARE_PIXEL_RATIO);
+    this.software = kind !== 'gpu';
+    this.min_render_ms = this.software ? MIN_RENDER_MS_SOFTWARE : MIN_RENDER_MS;
     this.last_render_ms = -Infinity;
     this.last_q = [NaN, NaN, NaN];
     el.appendChild(this.renderer.domElement);
@@ -78,8 +87,10 @@ export class View3D {
   }
 
   build_arm() {
-    const link_mat = new THREE.MeshStandardMaterial({ color: 0xf0a030, roughness: 0.6, metalness: 0.1 });
-    const joint_mat = new THREE.MeshStandardMaterial({ color: 0x394350, roughness: 0.5 });
+    const link_mat = this.software ? new THREE.MeshLambertMaterial({ color: 0xf0a030 })
+      : new THREE.MeshStandardMaterial({ color: 0xf0a030, roughness: 0.6, metalness: 0.1 });
+    const joint_mat = this.software ? new THREE.MeshLambertMaterial({ color: 0x394350 })
+      : new THREE.MeshStandardMaterial({ color: 0x394350, roughness: 0.5 });
     const cyl = new THREE.CylinderGeometry(1, 1, 1, 20);
     this.links_mesh = [0.035, 0.028, 0.022].map((r) => {
       const m = new THREE.Mesh(cyl, link_mat);
@@ -278,7 +289,7 @@ export class View3D {
   /** Called once per animation frame. */
   frame(now = performance.now()) {
     if (!this.ok) return;
-    if (now - this.last_render_ms < MIN_RENDER_MS) return;
+    if (now - this.last_render_ms < this.min_render_ms) return;
     if (this.trail_changed) {
       const n = this.trail_len, start = (this.trail_head - n + TRAIL_CAP) % TRAIL_CAP;
       const first = Math.min(n, TRAIL_CAP - start);
