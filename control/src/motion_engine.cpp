@@ -388,6 +388,7 @@ StateSnapshot MotionEngine::state() const {
     s.done_increment_seq = active_->done_seq;
     if (active_->live_planner)
       s.queued_increments = active_->live_planner->queued() + active_->done_at.size();
+    s.live_session = active_->live && !active_->op;
   }
   return s;
 }

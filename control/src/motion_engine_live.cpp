@@ -70,7 +70,7 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment) {
 }
 
 void MotionEngine::halt_live(const std::string& reason) {
-  if (active_ && active_->live) {
+  if (active_ && active_->live && !active_->op) {
     stop(reason);
     pending_events_.push_back(
         {"watchdog", active_->info.id, reason + "; live increments halted, arm brought to rest", {}});

@@ -50,11 +50,10 @@ void LiveWatchdog::stream_closed(uint64_t stream_id) {
 }
 
 bool LiveWatchdog::executing() const {
+  // Only increments a client streams need a live operator; a motion started with a request
+  // (high or low mode) was verified whole and runs on by itself (supervisory control).
   const auto s = controller_.state();
-  if (s.queued_increments > 0) return true;
-  if (s.controller != control::ControllerState::running || !s.motion_id) return false;
-  const auto m = controller_.motion(*s.motion_id);
-  return m && m->mode == planner::Mode::low;
+  return s.live_session && (s.queued_increments > 0 || s.controller == control::ControllerState::running);
 }
 
 void LiveWatchdog::trip(const std::string& reason) {

@@ -236,3 +236,39 @@ TEST(Lockstep, AnIncrementAfterAnEstoppedHighLevelMotionAndResetMovesTheArm) {
       system.engine().start_motion(request, system.engine().plan(request, system.engine().hold_position())));
   fs::remove_all(options.records_dir);
 }
+
+TEST(Lockstep, WatchdogHaltsClientIncrementsButNotALowLevelMotionStartedByRequest) {
+  control::EngineOptions options;
+  options.records_dir = fs::temp_directory_path() / "telerobot-test-watchdog";
+  options.live_idle_close_s = 0.2;
+  control::LockstepSystem system(robot(), options, robot().home);
+  system.step();
+  // A low-level request: the server's own operator sends the increments.
+  const auto request = experiment("paper-low-blend.json");
+  const auto low =
+      system.engine().start_motion(request, system.engine().plan(request, system.engine().hold_position()));
+  for (int k = 0; k < 3000; ++k) system.step();
+  EXPECT_FALSE(system.engine().state().live_session);
+  system.engine().halt_live("watchdog: test");
+  for (int k = 0; k < 100; ++k) system.step();
+  EXPECT_EQ(system.engine().motion(low.id)->status, control::MotionStatus::running);
+  system.engine().stop();
+  for (int k = 0; k < 1000 && system.engine().busy(); ++k) system.step();
+  // Increments from a client: the watchdog brings them to rest.
+  const Vec3 start = system.engine().kinematics().forward(system.engine().hold_position());
+  for (uint64_t seq = 1; seq <= 4; ++seq) {
+    control::Increment inc;
+    inc.seq = seq;
+    inc.position = start + Vec3(0.0, 0.0, -0.01 * static_cast<double>(seq));
+    system.engine().submit_increment(inc);
+  }
+  for (int k = 0; k < 200; ++k) system.step();
+  EXPECT_TRUE(system.engine().state().live_session);
+  const auto id = *system.engine().state().motion_id;
+  system.engine().halt_live("watchdog: test");
+  for (int k = 0; k < 1000 && system.engine().busy(); ++k) system.step();
+  EXPECT_EQ(system.engine().motion(id)->status, control::MotionStatus::stopped);
+  const Vec3 rest = system.engine().kinematics().forward(system.engine().hold_position());
+  EXPECT_LT((rest - start).norm(), 0.01);  // halted early, nowhere near the last increment (4 cm)
+  fs::remove_all(options.records_dir);
+}

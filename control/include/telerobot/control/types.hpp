@@ -94,6 +94,9 @@ struct StateSnapshot {
   uint64_t last_increment_seq = 0;  // highest seq received
   uint64_t done_increment_seq = 0;  // highest seq whose motion has finished
   std::size_t queued_increments = 0;
+  // The running motion takes live increments from clients (the watchdog's business); a
+  // low-level motion started with a request runs its increments itself, like a planned one.
+  bool live_session = false;
 };
 
 struct Event {
