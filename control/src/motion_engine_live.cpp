@@ -10,6 +10,19 @@ namespace telerobot::control {
 namespace {
 // A live increment is a small step; anything larger is a mistake, not a command.
 constexpr double kMaxIncrementM = 0.1;
+
+// Distance of the increment from `from`; throws when it is more than one increment may move.
+double check_step(const Vec3& from, const Increment& increment) {
+  const double step = (increment.position - from).norm();
+  if (step > kMaxIncrementM) {
+    char msg[200];
+    std::snprintf(msg, sizeof msg,
+                  "increment %llu moves %.3f m from the previous target; at most %.3f m per increment",
+                  static_cast<unsigned long long>(increment.seq), step, kMaxIncrementM);
+    throw Error(ErrorKind::unprocessable, "increment_too_large", msg);
+  }
+  return step;
+}
 }  // namespace
 
 void MotionEngine::accept_increment(Active& motion, const Increment& increment) {
@@ -19,14 +32,7 @@ void MotionEngine::accept_increment(Active& motion, const Increment& increment) 
                     std::to_string(motion.last_seq) + "; seq must increase");
   }
   const Vec3 from = motion.live_planner->queued() > 0 ? motion.last_target : motion.live_planner->position();
-  const double step = (increment.position - from).norm();
-  if (step > kMaxIncrementM) {
-    char msg[200];
-    std::snprintf(msg, sizeof msg,
-                  "increment %llu moves %.3f m from the previous target; at most %.3f m per increment",
-                  static_cast<unsigned long long>(increment.seq), step, kMaxIncrementM);
-    throw Error(ErrorKind::unprocessable, "increment_too_large", msg);
-  }
+  const double step = check_step(from, increment);
   motion.live_planner->add(increment.seq, increment.position, increment.velocity_m_s,
                            increment.policy == planner::Policy::move_and_wait);
   motion.last_seq = increment.seq;
@@ -55,10 +61,7 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment) {
     planner::LivePlanner probe(kinematics_, limits_, robot_.control_period_s);
     probe.reset(hold_position());
     probe.add(increment.seq, increment.position, increment.velocity_m_s, false);
-    if ((increment.position - kinematics_.forward(hold_position())).norm() > kMaxIncrementM) {
-      throw Error(ErrorKind::unprocessable, "increment_too_large",
-                  "the first increment is more than 0.1 m from where the arm is");
-    }
+    check_step(kinematics_.forward(hold_position()), increment);
     Active& motion = open_motion(planner::Mode::low, increment.policy, PlanResult{});
     motion.live = true;
     motion.live_planner.emplace(kinematics_, limits_, robot_.control_period_s);
