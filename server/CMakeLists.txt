@@ -1,6 +1,8 @@
 # telerobotd: the HTTPS/WSS front of the local controller (issue 3).
 find_package(OpenSSL 3 REQUIRED)
 find_package(spdlog REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify, for supervision.cpp
 
 # Beast and Asio are compiled once (net_impl.cpp) instead of in every TU that includes them.
 set(TELEROBOT_NET_DEFINES BOOST_ASIO_SEPARATE_COMPILATION BOOST_BEAST_SEPARATE_COMPILATION
@@ -23,10 +25,14 @@ add_library(telerobot_server STATIC
   src/json_body.cpp
   src/metrics.cpp
   src/api.cpp
+  src/api_commands.cpp
   src/api_stream.cpp
+  src/worker.cpp
+  src/connection_registry.cpp
   src/static_files.cpp
   src/stream_hub.cpp
   src/live_watchdog.cpp
+  src/supervision.cpp
   src/tls.cpp
   src/local_ca.cpp
   src/listener.cpp
@@ -38,6 +44,7 @@ target_include_directories(telerobot_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/s
 target_compile_definitions(telerobot_server PUBLIC ${TELEROBOT_NET_DEFINES})
 target_link_libraries(telerobot_server
   PUBLIC telerobot::control Boost::headers OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog Threads::Threads)
+target_link_libraries(telerobot_server PRIVATE PkgConfig::SYSTEMD)
 
 add_executable(telerobotd src/main.cpp)
 telerobot_warnings(telerobotd)

@@ -3,6 +3,7 @@ include(GoogleTest)
 
 # Every tests/unit/test_*.cpp is one GoogleTest executable linked against the core libraries.
 file(GLOB TELEROBOT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
+list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_supervision\\.cpp$")  # built below
 foreach(src IN LISTS TELEROBOT_UNIT_TESTS)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -12,6 +13,21 @@ foreach(src IN LISTS TELEROBOT_UNIT_TESTS)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endforeach()
+
+# The systemd notifier is server code without the motion core: compile its one file with
+# spdlog and libsystemd rather than link the whole telerobot::server.
+if(TELEROBOT_BUILD_SERVER)
+  find_package(spdlog REQUIRED)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+  add_executable(test_supervision unit/test_supervision.cpp ${PROJECT_SOURCE_DIR}/server/src/supervision.cpp)
+  telerobot_warnings(test_supervision)
+  target_include_directories(test_supervision PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+  target_link_libraries(test_supervision
+    PRIVATE spdlog::spdlog PkgConfig::SYSTEMD GTest::gtest GTest::gtest_main Threads::Threads)
+  set_target_properties(test_supervision PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(test_supervision DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
   add_subdirectory(integration)

@@ -168,6 +168,7 @@ ServoConfig read_servo(const FieldReader& reader) {
   servo.ki_per_s2 = reader.joints("ki_per_s2", false);
   servo.integral_limit_rad_s = reader.non_negative("integral_limit_rad_s");
   servo.acceleration_feedforward_s = reader.joints("acceleration_feedforward_s", false);
+  servo.command_timeout_periods = static_cast<int>(reader.integer("command_timeout_periods", 1, 1000000));
   return servo;
 }
 

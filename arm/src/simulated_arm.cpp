@@ -45,7 +45,10 @@ AmplifierGains gains(const RobotConfig& config, std::size_t i) noexcept {
 
 }  // namespace
 
-SimulatedArm::SimulatedArm(const RobotConfig& config, const JointArray& q0) : config_(config) {
+SimulatedArm::SimulatedArm(const RobotConfig& config, const JointArray& q0)
+    : config_(config),
+      command_timeout_substeps_(static_cast<long>(config.servo.command_timeout_periods) *
+                                config.dynamics.physics_substeps) {
   model_ = compile_model(make_mjcf(config_));
   data_ = mj_makeData(model_);
   if (data_ == nullptr) {
@@ -87,6 +90,8 @@ void SimulatedArm::write_dac(const rt::DacArray& codes) noexcept {
   for (std::size_t i = 0; i < kJoints; ++i) {
     velocity_command_[i] = std::clamp(codes[i], -max_code, max_code) * config_.servo.rad_s_per_code();
   }
+  substeps_since_command_ = 0;
+  command_lost_ = false;
 }
 
 void SimulatedArm::advance(double period_s) noexcept {
@@ -94,6 +99,13 @@ void SimulatedArm::advance(double period_s) noexcept {
   const double dt_s = model_->opt.timestep;
   const long steps = std::max(1L, std::lround(period_s / dt_s));
   for (long step = 0; step < steps; ++step) {
+    if (!command_lost_ && substeps_since_command_++ >= command_timeout_substeps_) {
+      // What a drive does on command loss: a zero velocity command, which its velocity loop
+      // turns into braking to rest and then holding against gravity.
+      velocity_command_ = JointArray{};
+      command_lost_ = true;
+      ++command_timeouts_;
+    }
     // The amplifier samples the velocity once per substep, like an analogue loop would
     // continuously; ctrl then stays constant while MuJoCo integrates the substep.
     for (std::size_t i = 0; i < kJoints; ++i) {
@@ -151,6 +163,7 @@ void SimulatedArm::set_position(const JointArray& q) {
   mj_forward(model_, data_);
   // At rest qfrc_bias is the gravity torque; preloading the amplifier integrals with it puts
   // the arm in equilibrium, so the first control periods see no sag transient.
+  command_lost_ = true;
   for (std::size_t i = 0; i < kJoints; ++i) {
     velocity_command_[i] = 0.0;
     amp_integral_[i] = amplifier_preload(gains(config_, i), data_->qfrc_bias[i]);

@@ -23,24 +23,36 @@ struct Controller::Impl {
     EngineOptions e;
     e.records_dir = o.data_dir / "records";
     e.record_retention = o.record_retention;
+    e.record_retention_bytes = o.record_retention_bytes;
+    e.max_queued_increments = o.max_queued_increments;
+    e.bounds = o.bounds;
     e.watchdog_stops_high_level = o.watchdog_stops_high_level;
     return e;
+  }
+
+  // Sinks and callbacks run outside the lock: a slow consumer never holds up commands.
+  void deliver(PumpOutput& out) {
+    if (telemetry_sink && !out.telemetry.empty()) telemetry_sink(out.telemetry);
+    if (event_sink) {
+      for (const Event& e : out.events) event_sink(e);
+    }
+    for (auto& done : out.taken) {
+      if (done) done();
+    }
+    out.telemetry.clear();
+    out.events.clear();
+    out.taken.clear();
   }
 
   void pump_loop() {
     PumpOutput out;
     while (!quit.load()) {
-      out.telemetry.clear();
-      out.events.clear();
       {
         std::lock_guard lock(mutex);
         engine.pump(out);
       }
-      // Sinks run outside the lock: a slow consumer never holds up commands.
-      if (telemetry_sink && !out.telemetry.empty()) telemetry_sink(out.telemetry);
-      if (event_sink) {
-        for (const Event& e : out.events) event_sink(e);
-      }
+      deliver(out);
+      rounds.fetch_add(1, std::memory_order_relaxed);
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
   }
@@ -52,6 +64,8 @@ struct Controller::Impl {
   mutable std::mutex mutex;
   std::thread pump;
   std::atomic<bool> quit{false};
+  std::atomic<uint64_t> rounds{0};
+  std::atomic<uint64_t> lockstep_cycles{0};
   bool started = false;
   TelemetrySink telemetry_sink;
   EventSink event_sink;
@@ -65,13 +79,33 @@ Controller::~Controller() {
 
 void Controller::start() {
   if (impl_->started) return;
+  if (impl_->options.lockstep) {
+    impl_->started = true;
+    return;
+  }
   impl_->thread.start();
   impl_->started = true;
   impl_->pump = std::thread([this] { impl_->pump_loop(); });
 }
 
+void Controller::step(std::size_t cycles) {
+  if (!impl_->options.lockstep) return;
+  PumpOutput out;
+  for (std::size_t k = 0; k < cycles; ++k) {
+    {
+      std::lock_guard lock(impl_->mutex);
+      impl_->engine.pump(out);
+      impl_->local.loop.cycle(rt::CycleTiming{});
+    }
+    impl_->lockstep_cycles.fetch_add(1, std::memory_order_relaxed);
+    impl_->rounds.fetch_add(1, std::memory_order_relaxed);
+    impl_->deliver(out);
+  }
+}
+
 void Controller::shutdown() {
   if (!impl_->started) return;
+  const bool lockstep = impl_->options.lockstep;
   // Bring the arm to rest first, then close the records, then stop the threads.
   {
     std::lock_guard lock(impl_->mutex);
@@ -82,20 +116,30 @@ void Controller::shutdown() {
       std::lock_guard lock(impl_->mutex);
       if (!impl_->engine.busy()) break;
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (lockstep) {
+      step(10);
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
   }
   impl_->quit = true;
-  impl_->pump.join();
+  if (impl_->pump.joinable()) impl_->pump.join();
+  PumpOutput out;
   {
     std::lock_guard lock(impl_->mutex);
-    impl_->engine.finish_all("controller shut down");
+    impl_->engine.finish_all("controller shut down", out);
   }
-  impl_->thread.stop();
+  impl_->deliver(out);
+  if (!lockstep) impl_->thread.stop();
   impl_->started = false;
 }
 
 const arm::RobotConfig& Controller::robot() const {
   return impl_->options.robot;
+}
+
+const planner::RequestBounds& Controller::bounds() const {
+  return impl_->options.bounds;
 }
 
 StateSnapshot Controller::state() const {
@@ -112,7 +156,7 @@ PlanResult Controller::plan(const planner::MotionRequest& request) const {
   return impl_->engine.plan(request, from);  // planning is const: outside the lock
 }
 
-MotionInfo Controller::start_motion(const planner::MotionRequest& request) {
+MotionInfo Controller::start_motion(const planner::MotionRequest& request, const Gate& gate) {
   JointArray from;
   {
     std::lock_guard lock(impl_->mutex);
@@ -131,11 +175,13 @@ MotionInfo Controller::start_motion(const planner::MotionRequest& request) {
                   "the arm moved while the motion was planned; try again");
     }
   }
+  if (gate) gate();
   return impl_->engine.start_motion(request, std::move(plan));
 }
 
-IncrementAck Controller::submit_increment(const Increment& increment) {
+IncrementAck Controller::submit_increment(const Increment& increment, const Gate& gate) {
   std::lock_guard lock(impl_->mutex);
+  if (gate) gate();
   return impl_->engine.submit_increment(increment);
 }
 
@@ -149,16 +195,34 @@ void Controller::stop() {
   impl_->engine.stop();
 }
 
-void Controller::estop() {
-  // The estop line is an atomic in the FIFOs: raising it needs no lock.
+void Controller::estop() noexcept {
+  // The estop line is an atomic in the FIFOs: raising it needs no lock, and the pump marks
+  // the running motion as stopped by it.
   impl_->local.fifos->estop_requests.fetch_add(1, std::memory_order_release);
-  std::lock_guard lock(impl_->mutex);
-  impl_->engine.note_estop();
 }
 
 void Controller::reset() {
   std::lock_guard lock(impl_->mutex);
   impl_->engine.reset();
+}
+
+uint64_t Controller::loop_cycle() const noexcept {
+  if (impl_->options.lockstep) return impl_->lockstep_cycles.load(std::memory_order_relaxed);
+  return impl_->thread.stats().cycles.load(std::memory_order_relaxed);
+}
+
+void Controller::when_taken(std::function<void()> done, double timeout_s) {
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                             std::chrono::duration<double>(std::max(0.0, timeout_s)));
+  {
+    std::lock_guard lock(impl_->mutex);
+    if (impl_->started) {
+      impl_->engine.when_taken(std::move(done), deadline);
+      return;
+    }
+  }
+  if (done) done();  // nothing will pump: answer now
 }
 
 std::vector<MotionInfo> Controller::motions() const {
@@ -180,7 +244,7 @@ LoopMetrics Controller::metrics() const {
   const rt::LoopStats& s = impl_->thread.stats();
   LoopMetrics m;
   m.period_s = impl_->options.robot.control_period_s;
-  m.cycles = s.cycles.load();
+  m.cycles = loop_cycle();
   m.deadline_misses = s.deadline_misses.load();
   m.skipped_periods = s.skipped_periods.load();
   m.realtime_scheduling = impl_->thread.realtime();
@@ -204,6 +268,14 @@ void Controller::set_telemetry_sink(TelemetrySink sink) {
 }
 void Controller::set_event_sink(EventSink sink) {
   impl_->event_sink = std::move(sink);
+}
+
+std::string Controller::realtime_warning() const {
+  return impl_->options.lockstep ? std::string() : impl_->thread.warning();
+}
+
+uint64_t Controller::pump_rounds() const noexcept {
+  return impl_->rounds.load(std::memory_order_relaxed);
 }
 
 }  // namespace telerobot::control

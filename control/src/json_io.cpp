@@ -9,19 +9,17 @@
 namespace telerobot::control {
 namespace {
 
-constexpr double kMaxVelocityMs = 0.5;
-constexpr std::size_t kMaxWaypoints = 1000;
-
 [[noreturn]] void invalid(const std::string& message) {
   throw Error(ErrorKind::invalid, "invalid_field", message);
 }
 
 void reject_unknown(const json& body, const std::set<std::string>& known, const char* what) {
   for (const auto& [key, value] : body.items()) {
-    if (!known.count(key)) invalid(std::string("unknown field '") + key + "' in " + what);
+    if (!known.count(key)) invalid("unknown field '" + printable(key) + "' in " + what);
   }
 }
 
+// A number in [lo, hi]; the message names the bounds, which are what the robot can do.
 double number(const json& body, const char* field, double lo, double hi, const char* unit) {
   const auto it = body.find(field);
   if (it == body.end()) invalid(std::string("field '") + field + "' is missing");
@@ -29,9 +27,9 @@ double number(const json& body, const char* field, double lo, double hi, const c
     invalid(std::string("field '") + field + "' must be a finite number (" + unit + ")");
   }
   const double v = it->get<double>();
-  if (!(v > lo && v <= hi)) {
+  if (!(v >= lo && v <= hi)) {
     std::ostringstream msg;
-    msg << "field '" << field << "' must be > " << lo << " and <= " << hi << " " << unit << ", got " << v;
+    msg << "field '" << field << "' must be between " << lo << " and " << hi << " " << unit << ", got " << v;
     invalid(msg.str());
   }
   return v;
@@ -113,7 +111,8 @@ const char* to_string(MotionStatus status) noexcept {
   return "failed";
 }
 
-planner::MotionRequest motion_request_from_json(const json& body, const arm::RobotConfig& robot) {
+planner::MotionRequest motion_request_from_json(const json& body, const arm::RobotConfig& robot,
+                                                const planner::RequestBounds& bounds) {
   if (!body.is_object()) invalid("a motion request must be a JSON object");
   planner::MotionRequest r;
   const auto mode = body.find("mode");
@@ -131,18 +130,36 @@ planner::MotionRequest motion_request_from_json(const json& body, const arm::Rob
   }
   const auto wps = body.find("waypoints");
   if (wps == body.end()) invalid("field 'waypoints' is missing");
-  if (!wps->is_array() || wps->size() < 2 || wps->size() > kMaxWaypoints) {
-    invalid("field 'waypoints' must be an array of 2 to 1000 points [x, y, z]");
+  if (!wps->is_array() || wps->size() < 2 || wps->size() > bounds.max_waypoints) {
+    invalid("field 'waypoints' must be an array of 2 to " + std::to_string(bounds.max_waypoints) +
+            " points [x, y, z]");
   }
+  double length = 0.0;
   for (std::size_t i = 0; i < wps->size(); ++i) {
     r.waypoints.push_back(point((*wps)[i], "waypoint " + std::to_string(i + 1)));
+    if (i > 0) length += (r.waypoints[i] - r.waypoints[i - 1]).norm();
   }
-  r.velocity_m_s = number(body, "velocity", 0.0, kMaxVelocityMs, "m/s");
+  if (length > bounds.max_path_length_m) {
+    std::ostringstream msg;
+    msg << "the path through the waypoints is " << length << " m long; at most " << bounds.max_path_length_m
+        << " m is allowed in one motion";
+    invalid(msg.str());
+  }
+  r.velocity_m_s = number(body, "velocity", bounds.min_velocity_m_s, bounds.max_velocity_m_s, "m/s");
   if (r.mode == planner::Mode::high) {
-    r.allowance_m = optional_number(body, "allowance", 0.002, 0.0, 0.05, "m");
+    r.allowance_m =
+        optional_number(body, "allowance", 0.002, bounds.min_allowance_m, bounds.max_allowance_m, "m");
   } else {
-    r.increment_m = optional_number(body, "increment", 0.01, 0.0005, 0.1, "m");
+    r.increment_m =
+        optional_number(body, "increment", 0.01, bounds.min_increment_m, bounds.max_increment_m, "m");
     r.policy = policy(body, planner::Policy::move_and_wait);
+  }
+  if (length / r.velocity_m_s > bounds.max_duration_s) {
+    std::ostringstream msg;
+    msg << "at " << r.velocity_m_s << " m/s the " << length << " m path takes at least "
+        << length / r.velocity_m_s << " s; at most " << bounds.max_duration_s
+        << " s is allowed: raise the velocity or split the path";
+    throw Error(ErrorKind::unprocessable, "motion_too_long", msg.str());
   }
   if (const auto it = body.find("joint_acceleration_limit"); it != body.end()) {
     if (!it->is_array() || it->size() != 3)
@@ -151,8 +168,13 @@ planner::MotionRequest motion_request_from_json(const json& body, const arm::Rob
     for (std::size_t i = 0; i < 3; ++i) {
       const json& v = (*it)[i];
       const double robot_max = robot.joints[i].max_acceleration;
-      if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() <= 0.0) {
-        invalid("joint_acceleration_limit[" + std::to_string(i) + "] must be a finite number > 0 (rad/s^2)");
+      const double robot_min = robot_max * bounds.min_acceleration_fraction;
+      if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() < robot_min) {
+        std::ostringstream msg;
+        msg << "joint_acceleration_limit[" << i << "] must be a finite number of at least " << robot_min
+            << " rad/s^2 (" << bounds.min_acceleration_fraction * 100 << " % of joint '"
+            << robot.joints[i].name << "' limit)";
+        invalid(msg.str());
       }
       if (v.get<double>() > robot_max + 1e-12) {
         std::ostringstream msg;
@@ -183,7 +205,7 @@ json to_json(const planner::MotionRequest& r) {
   return out;
 }
 
-Increment increment_from_json(const json& body) {
+Increment increment_from_json(const json& body, const planner::RequestBounds& bounds) {
   if (!body.is_object()) invalid("an increment must be a JSON object");
   reject_unknown(body, {"type", "seq", "position", "velocity", "policy"}, "an increment");
   Increment inc;
@@ -195,7 +217,7 @@ Increment increment_from_json(const json& body) {
   const auto pos = body.find("position");
   if (pos == body.end()) invalid("field 'position' is missing");
   inc.position = point(*pos, "field 'position'");
-  inc.velocity_m_s = number(body, "velocity", 0.0, kMaxVelocityMs, "m/s");
+  inc.velocity_m_s = number(body, "velocity", bounds.min_velocity_m_s, bounds.max_velocity_m_s, "m/s");
   inc.policy = policy(body, planner::Policy::blend);
   return inc;
 }
@@ -217,6 +239,16 @@ json robot_to_json(const arm::RobotConfig& robot) {
            {{"shoulder_height_m", robot.shoulder_height_m},
             {"upper_arm_m", robot.upper_arm_m},
             {"forearm_m", robot.forearm_m}}}};
+}
+
+json to_json(const planner::RequestBounds& b) {
+  return {{"velocity_m_s", {{"min", b.min_velocity_m_s}, {"max", b.max_velocity_m_s}}},
+          {"increment_m", {{"min", b.min_increment_m}, {"max", b.max_increment_m}}},
+          {"allowance_m", {{"min", b.min_allowance_m}, {"max", b.max_allowance_m}}},
+          {"min_acceleration_fraction", b.min_acceleration_fraction},
+          {"max_waypoints", b.max_waypoints},
+          {"max_path_length_m", b.max_path_length_m},
+          {"max_duration_s", b.max_duration_s}};
 }
 
 json to_json(const MotionSummary& s) {

@@ -29,7 +29,7 @@ MotionInfo LockstepSystem::run(const planner::MotionRequest& request, double max
     step(&out);
     if (observer) observer(out);
   }
-  if (engine_.busy()) engine_.finish_all("timed out in lockstep");
+  if (engine_.busy()) engine_.finish_all("timed out in lockstep", out);
   return *engine_.motion(started.id);
 }
 

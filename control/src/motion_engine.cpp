@@ -33,7 +33,7 @@ MotionEngine::MotionEngine(const arm::RobotConfig& robot, rt::LoopFifos& fifos, 
       fifos_(fifos),
       options_(std::move(options)),
       limits_(planner::robot_limits(robot)),
-      history_(options_.records_dir, options_.record_retention) {
+      history_(options_.records_dir, options_.record_retention, options_.record_retention_bytes) {
   last_.q = initial_q;
   last_.q_ref = initial_q;
 }
@@ -58,8 +58,9 @@ PlanResult MotionEngine::plan(const planner::MotionRequest& request, const Joint
   if ((kinematics_.forward(from) - request.waypoints.front()).norm() > 1e-6) {
     result.approach = planner::plan_joint_move(kinematics_, from, q0);
   }
+  const planner::RequestBounds& bounds = options_.bounds;
   if (request.mode == planner::Mode::high) {
-    result.motion = planner::plan_high_level(kinematics_, request);
+    result.motion = planner::plan_high_level(kinematics_, request, bounds.max_duration_s);
     result.path_length_m = result.motion.path_length_m;
   } else {
     const planner::Increments inc = planner::split_into_increments(request.waypoints, request.increment_m);
@@ -72,7 +73,13 @@ PlanResult MotionEngine::plan(const planner::MotionRequest& request, const Joint
       live.add(i + 1, inc.points[i], request.velocity_m_s, stop_each);
     }
     std::vector<planner::LiveSample> samples{{q0, request.waypoints.front()}};
-    while (live.commit(100000, samples) > 0) {
+    const auto max_samples = static_cast<std::size_t>(bounds.max_duration_s / robot_.control_period_s);
+    while (live.commit(10000, samples) > 0) {
+      if (samples.size() > max_samples) {
+        throw Error(ErrorKind::unprocessable, "motion_too_long",
+                    "the increments would take more than " + std::to_string(bounds.max_duration_s) +
+                        " s; raise the velocity or the increment, or split the path");
+      }
     }
     result.motion.period_s = robot_.control_period_s;
     for (const auto& s : samples) {
@@ -160,6 +167,31 @@ void MotionEngine::estop() {
   note_estop();
 }
 
+void MotionEngine::when_taken(std::function<void()> done, std::chrono::steady_clock::time_point deadline) {
+  Waiter w{commands_pushed_, fifos_.estop_requests.load(std::memory_order_acquire), deadline,
+           std::move(done)};
+  if (waiters_.size() >= kMaxWaiters) {
+    // Never an unbounded list: the oldest is answered now with what is known.
+    pending_taken_.push_back(std::move(waiters_.front().done));
+    waiters_.erase(waiters_.begin());
+  }
+  waiters_.push_back(std::move(w));
+}
+
+void MotionEngine::release_waiters(PumpOutput& out, bool all) {
+  const auto now = std::chrono::steady_clock::now();
+  for (auto& f : pending_taken_) out.taken.push_back(std::move(f));
+  pending_taken_.clear();
+  std::erase_if(waiters_, [&](Waiter& w) {
+    // Unsigned differences: the counters may wrap.
+    const bool taken = have_measurement_ && static_cast<int32_t>(last_.commands - w.commands) >= 0 &&
+                       static_cast<int32_t>(last_.estops - w.estops) >= 0;
+    if (!(all || taken || now >= w.deadline)) return false;
+    out.taken.push_back(std::move(w.done));
+    return true;
+  });
+}
+
 void MotionEngine::note_estop() {
   if (active_ && !active_->stopping) {
     active_->stopping = true;
@@ -173,10 +205,10 @@ void MotionEngine::reset() {
   push_command({rt::CommandType::reset, 0, 0, 0.0});
 }
 
-void MotionEngine::finish_all(const std::string& reason) {
-  PumpOutput ignored;
-  if (active_) close_motion(MotionStatus::stopped, reason, ignored);
+void MotionEngine::finish_all(const std::string& reason, PumpOutput& out) {
+  if (active_) close_motion(MotionStatus::stopped, reason, out);
   pending_events_.clear();
+  release_waiters(out, true);
 }
 
 void MotionEngine::feed(Active& motion, PumpOutput& out) {
@@ -208,11 +240,18 @@ ControllerState MotionEngine::controller_state(const rt::Measurement& m) const n
 }
 
 void MotionEngine::pump(PumpOutput& out) {
+  // Whoever raised the estop line, the running motion ends as stopped by it.
+  const uint32_t raised = fifos_.estop_requests.load(std::memory_order_acquire);
+  if (raised != estops_noted_) {
+    estops_noted_ = raised;
+    note_estop();
+  }
   out.events.insert(out.events.end(), pending_events_.begin(), pending_events_.end());
   pending_events_.clear();
   rt::Measurement m;
   while (fifos_.output.pop(m)) observe(m, out);
   if (active_) feed(*active_, out);
+  if (!waiters_.empty() || !pending_taken_.empty()) release_waiters(out, false);
 }
 
 void MotionEngine::observe(const rt::Measurement& m, PumpOutput& out) {

@@ -55,6 +55,12 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment) {
                 "motion " + active_->info.id + " is running; live increments are taken when it has ended");
   }
   if (active_ && active_->stopping) throw Error(ErrorKind::conflict, "motion_running", "the arm is stopping");
+  if (active_ &&
+      active_->live_planner->queued() + active_->done_at.size() >= options_.max_queued_increments) {
+    throw Error(ErrorKind::too_many, "queue_full",
+                "the controller already holds " + std::to_string(options_.max_queued_increments) +
+                    " increments that have not finished; send the next one when an earlier one is done");
+  }
   if (!active_) {
     require_can_start();
     // Validate against a scratch planner first so that a refused first increment opens nothing.

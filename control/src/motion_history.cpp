@@ -8,8 +8,9 @@
 
 namespace telerobot::control {
 
-MotionHistory::MotionHistory(std::filesystem::path records_dir, std::size_t retention)
-    : dir_(std::move(records_dir)), retention_(retention) {
+MotionHistory::MotionHistory(std::filesystem::path records_dir, std::size_t retention,
+                             uint64_t retention_bytes)
+    : dir_(std::move(records_dir)), retention_(retention), retention_bytes_(retention_bytes) {
   std::filesystem::create_directories(dir_);
   std::vector<std::filesystem::path> records;
   for (const auto& entry : std::filesystem::directory_iterator(dir_)) {
@@ -34,8 +35,20 @@ MotionHistory::MotionHistory(std::filesystem::path records_dir, std::size_t rete
     if (std::sscanf(id.c_str(), "m-%llu", &number) == 1)
       next_number_ = std::max<uint64_t>(next_number_, number + 1);
     entries_.push_back(info);
+    sizes_.push_back(files_size(id));
+    bytes_ += sizes_.back();
   }
   apply_retention();
+}
+
+uint64_t MotionHistory::files_size(const std::string& id) const {
+  uint64_t total = 0;
+  for (const char* ext : {".csv", ".json"}) {
+    std::error_code ec;
+    const auto n = std::filesystem::file_size(dir_ / (id + ext), ec);
+    if (!ec) total += n;
+  }
+  return total;
 }
 
 std::string MotionHistory::next_id() {
@@ -47,7 +60,10 @@ std::string MotionHistory::next_id() {
 void MotionHistory::add(const MotionInfo& info) {
   std::ofstream file(dir_ / (info.id + ".json"));
   file << to_json(info).dump() << '\n';
+  file.close();
   entries_.push_back(info);
+  sizes_.push_back(files_size(info.id));
+  bytes_ += sizes_.back();
   apply_retention();
 }
 
@@ -59,9 +75,11 @@ std::optional<MotionInfo> MotionHistory::find(const std::string& id) const {
 }
 
 void MotionHistory::apply_retention() {
-  while (entries_.size() > retention_) {
+  while (entries_.size() > retention_ || (entries_.size() > 1 && bytes_ > retention_bytes_)) {
     const std::string id = entries_.front().id;
     entries_.pop_front();
+    bytes_ -= sizes_.front();
+    sizes_.pop_front();
     std::error_code ec;
     std::filesystem::remove(dir_ / (id + ".csv"), ec);
     std::filesystem::remove(dir_ / (id + ".json"), ec);

@@ -48,7 +48,8 @@ void check_waypoints(const arm::Kinematics& kinematics, const std::vector<Vec3>&
   }
 }
 
-Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionRequest& request) {
+Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionRequest& request,
+                           double max_duration_s) {
   if (request.waypoints.size() < 2) {
     throw Error(ErrorKind::invalid, "invalid_request", "a motion needs at least two waypoints");
   }
@@ -70,6 +71,13 @@ Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionReques
     TimeScaler scaler(kinematics, limits, safety);
     scaler.set_refuse_slow_lines(true);
     const TimedPath timed = scaler.scale(rounded.path, 0.0, leg_name);
+    if (timed.duration_s() > max_duration_s) {
+      std::ostringstream msg;
+      msg.precision(4);
+      msg << "the motion would take " << timed.duration_s() << " s; at most " << max_duration_s
+          << " s is allowed: raise the velocity or split the path";
+      throw Error(ErrorKind::unprocessable, "motion_too_long", msg.str());
+    }
     Trajectory trajectory;
     scaler.sample(rounded.path, timed, kinematics.config().control_period_s, 0.0, trajectory);
     finish(trajectory);

@@ -223,6 +223,7 @@ void ControlLoop::cycle(const CycleTiming& timing) noexcept {
   m.compute_ns = timing.previous_compute_ns;
   m.skipped_periods = timing.skipped_periods;
   m.commands = commands_;
+  m.estops = estop_seen_;
   if (!fifos_.output.push(m)) ++output_overflows_;
   ++cycle_;
 }

@@ -2,16 +2,16 @@
 
 #include <spdlog/spdlog.h>
 
+#include <atomic>
 #include <chrono>
-#include <fstream>
-#include <sstream>
-#include <thread>
 
+#include "api_call.hpp"
 #include "json_body.hpp"
 #include "live_watchdog.hpp"
 #include "metrics.hpp"
 #include "stream_hub.hpp"
 #include "telerobot/control/json_io.hpp"
+#include "worker.hpp"
 
 namespace telerobot::server {
 
@@ -19,42 +19,9 @@ using nlohmann::json;
 
 namespace {
 
-// A refusal that is not one of the controller's ErrorKinds (401, 403, 405, 429).
-struct HttpError {
-  int status;
-  std::string code;
-  std::string message;
-};
-
-ApiResponse json_response(int status, const json& body) {
-  ApiResponse r;
-  r.status = status;
-  r.body = body.dump();
-  return r;
-}
-
-ApiResponse error_response(int status, const std::string& code, const std::string& message) {
-  ApiResponse r;
-  r.status = status;
-  r.body = error_json(code, message);
-  if (status == 401) r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"telerobot\"");
-  return r;
-}
-
 std::string_view strip_query(std::string_view target) {
   auto q = target.find_first_of("?#");
   return q == std::string_view::npos ? target : target.substr(0, q);
-}
-
-[[noreturn]] void method_not_allowed(const std::string& allow) {
-  throw HttpError{405, "method_not_allowed", "this route accepts " + allow};
-}
-
-bool valid_motion_id(std::string_view id) {
-  if (id.empty() || id.size() > 64) return false;
-  for (char c : id)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) return false;
-  return true;
 }
 
 // A small fixed set of labels for the latency histogram: never the raw path, so that a
@@ -79,10 +46,40 @@ const char* kCsp =
     "connect-src 'self'; worker-src 'self' blob:; object-src 'none'; base-uri 'none'; form-action 'self'; "
     "frame-ancestors 'none'";
 
+constexpr const char* kCommandRoutes[] = {"/api/v1/plans", "/api/v1/increments", "/api/v1/heartbeat",
+                                          "/api/v1/stop",  "/api/v1/reset",      "/api/v1/estop"};
+
+bool is_safe_method(const std::string& m) {
+  return m == "GET" || m == "HEAD";
+}
+
 }  // namespace
 
+ApiResponse json_response(int status, const json& body) {
+  ApiResponse r;
+  r.status = status;
+  r.body = dump(body);
+  return r;
+}
+
+ApiResponse error_response(int status, const std::string& code, const std::string& message) noexcept {
+  ApiResponse r;
+  r.status = status;
+  r.body = error_json(code, message);
+  try {
+    if (status == 401) r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"telerobot\"");
+    if (status == 503) r.headers.emplace_back("Retry-After", "1");
+  } catch (...) {
+  }
+  return r;
+}
+
+void method_not_allowed(const std::string& allow) {
+  throw HttpError{405, "method_not_allowed", "this route accepts " + allow};
+}
+
 Api::Api(const ServerConfig& config, control::ControllerApi& controller, Auth& auth, OperatorLock& lock,
-         Metrics& metrics, StreamHub& hub, LiveWatchdog& watchdog)
+         Metrics& metrics, StreamHub& hub, LiveWatchdog& watchdog, Worker& worker)
     : config_(config),
       controller_(controller),
       auth_(auth),
@@ -90,6 +87,7 @@ Api::Api(const ServerConfig& config, control::ControllerApi& controller, Auth& a
       metrics_(metrics),
       hub_(hub),
       watchdog_(watchdog),
+      worker_(worker),
       static_(config.resolve(config.web_root)),
       commands_(config.limits.commands_per_s, config.limits.command_burst),
       increments_(config.limits.increments_per_s, config.limits.increment_burst) {}
@@ -117,34 +115,55 @@ json Api::state_json() const {
   return j;
 }
 
-Principal Api::authenticate(const ApiRequest& req, bool want_operator) {
-  std::optional<Principal> who;
+Api::Credentials Api::identify(const ApiRequest& req) {
+  Credentials c;
   constexpr std::string_view kBearer = "Bearer ";
   if (!req.authorization.empty()) {
-    if (auth_.blocked(req.remote_address))
-      throw HttpError{429, "too_many_attempts", "too many failed logins from this address; wait a minute"};
-    if (req.authorization.compare(0, kBearer.size(), kBearer) != 0)
-      throw HttpError{401, "bad_token", "the Authorization header must be 'Bearer TOKEN'"};
-    who = auth_.check_token(req.authorization.substr(kBearer.size()));
-    if (!who) {
+    // The token is checked first: a valid one is served whatever failed before it from the
+    // same address (the operator's own browser may have been made to send bad ones).
+    if (req.authorization.compare(0, kBearer.size(), kBearer) == 0)
+      c.who = auth_.check_token(req.authorization.substr(kBearer.size()));
+    if (!c.who) {
+      c.bad_token = true;
+      c.blocked = auth_.blocked(req.remote_address);
       auth_.note_failure(req.remote_address);
-      throw HttpError{401, "bad_token", "the bearer token is not valid"};
     }
   } else if (!req.cookie.empty()) {
-    who = auth_.check_cookie_header(req.cookie);
-    // Cookies ride along on cross-site requests; a browser names the page's origin, and a
-    // page of another origin may not act with this session.
-    if (who && req.method != "GET" && !req.origin.empty() && !origin_allowed(req.origin))
-      throw HttpError{403, "origin_not_allowed", "requests from origin " + req.origin + " are not allowed"};
+    c.who = auth_.check_cookie_header(req.cookie);
   }
-  if (!who)
+  return c;
+}
+
+Principal Api::authenticate(const Call& call, bool want_operator) const {
+  const ApiRequest& req = call.req;
+  const Credentials& c = call.cred;
+  if (!c.who) {
+    if (c.bad_token) {
+      // Only invalid credentials are ever limited; tokens are long and random, so the
+      // limit slows a guesser without locking the rightful operator out.
+      if (c.blocked)
+        throw HttpError{429, "too_many_attempts", "too many invalid tokens from this address; wait a minute"};
+      throw HttpError{401, "bad_token", "the bearer token is not valid (send 'Authorization: Bearer TOKEN')"};
+    }
     throw HttpError{
         401, "unauthorized",
         "this route needs a token: send 'Authorization: Bearer TOKEN' or log in (POST /api/v1/login)"};
-  if (want_operator && who->role != Role::operator_)
+  }
+  const Principal& who = *c.who;
+  // Cookies ride along on cross-site requests. A write made with a cookie must name an
+  // allowed origin (browsers send Origin on every POST), or at least say it is same-origin.
+  if (who.via_cookie && !is_safe_method(req.method)) {
+    const bool same_site = req.origin.empty() && req.sec_fetch_site == "same-origin";
+    if (!same_site && (req.origin.empty() || !origin_allowed(req.origin)))
+      throw HttpError{403, "origin_not_allowed",
+                      req.origin.empty()
+                          ? "a request made with a session cookie must carry an allowed Origin"
+                          : "requests from origin " + printable(req.origin) + " are not allowed"};
+  }
+  if (want_operator && who.role != Role::operator_)
     throw HttpError{403, "forbidden",
-                    "this route needs the operator role; " + who->identity + " is an observer"};
-  return *who;
+                    "this route needs the operator role; " + who.identity + " is an observer"};
+  return who;
 }
 
 void Api::command_gate(const Principal& who, bool needs_lock) {
@@ -160,33 +179,93 @@ json Api::body_json(const ApiRequest& req, bool allow_empty) const {
   return j;
 }
 
-ApiResponse Api::handle(const ApiRequest& req) {
-  const auto started = std::chrono::steady_clock::now();
-  const std::string_view path = strip_query(req.target);
-  ApiResponse r;
+void Api::finish(Call& call, ApiResponse r) noexcept {
+  if (call.done.exchange(true)) return;
   try {
-    r = route(req, path);
-  } catch (const HttpError& e) {
-    r = error_response(e.status, e.code, e.message);
-  } catch (const Error& e) {
-    r = error_response(http_status(e.kind()), e.code(), e.what());
-  } catch (const std::exception& e) {
-    spdlog::error("{} {}: {}", req.method, req.target, e.what());
-    r = error_response(500, "internal", "the server failed to answer this request");
+    if (r.content_type.starts_with("application/json") && r.file.empty())
+      r.headers.emplace_back("Cache-Control", "no-store");
+    r.authenticated = call.cred.who.has_value();
+    metrics_.count_request(r.status);
+    metrics_.observe_request_duration(
+        call.route_class,
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - call.started).count());
+  } catch (...) {
   }
-  if (r.content_type.starts_with("application/json") && r.file.empty())
-    r.headers.emplace_back("Cache-Control", "no-store");
-  metrics_.count_request(r.status);
-  metrics_.observe_request_duration(
-      route_class(path), std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
-  return r;
+  try {
+    call.reply(std::move(r));
+  } catch (const std::exception& e) {
+    spdlog::error("answering a request failed: {}", printable(e.what(), 200));
+  } catch (...) {
+  }
 }
 
-ApiResponse Api::route(const ApiRequest& req, std::string_view path) {
-  if (path.starts_with("/api/")) return route_api(req, path);
+void Api::handle(const ApiRequest& request, Reply reply) noexcept {
+  CallPtr call;
+  try {
+    call = std::make_shared<Call>();
+    call->req = request;
+    call->reply = std::move(reply);
+    call->started = std::chrono::steady_clock::now();
+    const std::string_view path = strip_query(call->req.target);
+    call->route_class = route_class(path);
+    call->cred = identify(call->req);
+    if (auto r = route(call, path)) finish(*call, std::move(*r));
+    return;
+  } catch (const HttpError& e) {
+    if (call) return finish(*call, error_response(e.status, e.code, e.message));
+  } catch (const Error& e) {
+    if (call) return finish(*call, error_response(http_status(e.kind()), e.code(), e.what()));
+  } catch (const std::exception& e) {
+    spdlog::error("{} {}: {}", printable(request.method, 16), printable(request.target, 80),
+                  printable(e.what(), 200));
+    if (call)
+      return finish(*call, error_response(500, "internal", "the server failed to answer this request"));
+  } catch (...) {
+    if (call)
+      return finish(*call, error_response(500, "internal", "the server failed to answer this request"));
+  }
+  // Not even the call could be made (out of memory): answer with what is left.
+  try {
+    if (reply) reply(error_response(503, "busy", "the server is out of resources; try again"));
+  } catch (...) {
+  }
+}
+
+void Api::offload(const CallPtr& call, std::function<ApiResponse()> job) {
+  const bool queued = worker_.submit([this, call, job = std::move(job)] {
+    try {
+      finish(*call, job());
+    } catch (const HttpError& e) {
+      finish(*call, error_response(e.status, e.code, e.message));
+    } catch (const Error& e) {
+      finish(*call, error_response(http_status(e.kind()), e.code(), e.what()));
+    } catch (const std::exception& e) {
+      spdlog::error("planning failed: {}", printable(e.what(), 200));
+      finish(*call, error_response(500, "internal", "the server failed to plan this request"));
+    }
+  });
+  if (!queued)
+    throw HttpError{503, "busy",
+                    "the planner already has " + std::to_string(worker_.max_queued()) +
+                        " requests waiting; try again in a moment"};
+}
+
+void Api::reply_when_taken(const CallPtr& call, std::function<ApiResponse()> answer) {
+  controller_.when_taken([this, call, answer = std::move(answer)] {
+    try {
+      finish(*call, answer());
+    } catch (...) {
+      finish(*call, error_response(500, "internal", "the server failed to answer this request"));
+    }
+  });
+}
+
+std::optional<ApiResponse> Api::route(const CallPtr& call, std::string_view path) {
+  const ApiRequest& req = call->req;
+  if (path.starts_with("/api/")) return route_api(call, path);
   if (path == "/metrics") {
     if (req.method != "GET") method_not_allowed("GET");
-    authenticate(req, false);
+    authenticate(*call, false);
     ApiResponse r;
     r.content_type = "text/plain; version=0.0.4; charset=utf-8";
     r.body = metrics_.render(controller_.metrics());
@@ -207,7 +286,8 @@ ApiResponse Api::static_file(const ApiRequest& req, std::string_view path) {
   return r;
 }
 
-ApiResponse Api::route_api(const ApiRequest& req, std::string_view path) {
+std::optional<ApiResponse> Api::route_api(const CallPtr& call, std::string_view path) {
+  const ApiRequest& req = call->req;
   const std::string& m = req.method;
   if (path == "/api/v1/health") {
     if (m != "GET") method_not_allowed("GET");
@@ -215,34 +295,32 @@ ApiResponse Api::route_api(const ApiRequest& req, std::string_view path) {
   }
   if (path == "/api/v1/login") {
     if (m != "POST") method_not_allowed("POST");
-    return login(req);
+    return login(*call);
   }
   if (path == "/api/v1/logout") {
     if (m != "POST") method_not_allowed("POST");
-    auth_.drop_session_from_cookie_header(req.cookie);
-    auto r = json_response(200, {{"status", "ok"}});
-    r.headers.emplace_back("Set-Cookie", std::string(Auth::kCookieName) +
-                                             "=; Path=/; Max-Age=0; HttpOnly; Secure; SameSite=Strict");
-    return r;
+    return logout(*call);
   }
   if (path == "/api/v1/session") {
     if (m != "GET") method_not_allowed("GET");
-    const Principal who = authenticate(req, false);
+    const Principal who = authenticate(*call, false);
     return json_response(200, {{"identity", who.identity}, {"role", to_string(who.role)}});
   }
   if (path == "/api/v1/robot") {
     if (m != "GET") method_not_allowed("GET");
-    authenticate(req, false);
-    return json_response(200, control::robot_to_json(controller_.robot()));
+    authenticate(*call, false);
+    json j = control::robot_to_json(controller_.robot());
+    j["request_bounds"] = control::to_json(controller_.bounds());
+    return json_response(200, j);
   }
   if (path == "/api/v1/state") {
     if (m != "GET") method_not_allowed("GET");
-    authenticate(req, false);
+    authenticate(*call, false);
     return json_response(200, state_json());
   }
   if (path == "/api/v1/lock") {
     if (m != "POST" && m != "DELETE") method_not_allowed("POST, DELETE");
-    const Principal who = authenticate(req, true);
+    const Principal who = authenticate(*call, true);
     command_gate(who, false);
     if (m == "DELETE") {
       lock_.release(who.identity);
@@ -258,137 +336,31 @@ ApiResponse Api::route_api(const ApiRequest& req, std::string_view path) {
     lock_.acquire(who.identity, lease);
     return json_response(200, lock_json());
   }
-  if (path == "/api/v1/plans") {
-    if (m != "POST") method_not_allowed("POST");
-    const Principal who = authenticate(req, true);
-    command_gate(who, false);
-    const auto request = control::motion_request_from_json(body_json(req, false), controller_.robot());
-    return json_response(200, control::to_json(controller_.plan(request)));
-  }
   if (path == "/api/v1/motions" || path.starts_with("/api/v1/motions/"))
-    return motions_route(req, path.substr(std::string_view("/api/v1/motions").size()));
-  if (path == "/api/v1/increments") {
-    if (m != "POST") method_not_allowed("POST");
-    const Principal who = authenticate(req, true);
-    if (!increments_.allow(who.identity))
-      throw HttpError{429, "rate_limited", "too many increments per second"};
-    const auto inc = control::increment_from_json(body_json(req, false));
-    lock_.require(who.identity);
-    watchdog_.note_activity(0);
-    const auto ack = controller_.submit_increment(inc);
-    return json_response(202, {{"seq", ack.seq}, {"queued", ack.queued}});
-  }
-  if (path == "/api/v1/heartbeat") {
-    if (m != "POST") method_not_allowed("POST");
-    const Principal who = authenticate(req, true);
-    lock_.require(who.identity);
-    watchdog_.note_activity(0);
-    return json_response(200, {{"status", "ok"}});
-  }
-  if (path == "/api/v1/stop" || path == "/api/v1/reset") {
-    if (m != "POST") method_not_allowed("POST");
-    const Principal who = authenticate(req, true);
-    command_gate(who, true);
-    body_json(req, true);
-    if (path == "/api/v1/stop") {
-      controller_.stop();
-    } else {
-      controller_.reset();
-      // The loop leaves estop at its next cycle; answer with the state that shows it.
-      for (int i = 0; i < 40; ++i) {
-        const auto c = controller_.state().controller;
-        if (c != control::ControllerState::estop && c != control::ControllerState::fault) break;
-        std::this_thread::sleep_for(std::chrono::microseconds(500));
-      }
-    }
-    return json_response(200, state_json());
-  }
-  if (path == "/api/v1/estop") {
-    if (m != "POST") method_not_allowed("POST");
-    // Anyone who may operate may always stop the robot: no lock, no rate limit, body ignored.
-    const Principal who = authenticate(req, true);
-    // The loop's own cycle counter (state().cycle lags by the publisher's batch).
-    const uint64_t cycle = controller_.metrics().cycles;
-    controller_.estop();
-    spdlog::warn("estop by {}", who.identity);
-    // The loop takes it at its next cycle; answer with the state that shows it.
-    for (int i = 0; i < 40 && controller_.state().controller != control::ControllerState::estop; ++i)
-      std::this_thread::sleep_for(std::chrono::microseconds(500));
-    json j = state_json();
-    j["requested_at_cycle"] = cycle;
-    return json_response(200, j);
-  }
-  throw Error(ErrorKind::not_found, "not_found", "no such route: " + std::string(path));
+    return motions_route(call, path.substr(std::string_view("/api/v1/motions").size()));
+  for (const char* command : kCommandRoutes)
+    if (path == command) return commands_route(call, path);
+  throw Error(ErrorKind::not_found, "not_found", "no such route: " + printable(path, 80));
 }
 
-ApiResponse Api::motions_route(const ApiRequest& req, std::string_view rest) {
-  const std::string& m = req.method;
-  if (rest.empty()) {
-    if (m == "GET") {
-      authenticate(req, false);
-      json list = json::array();
-      for (const auto& info : controller_.motions()) list.push_back(control::to_json(info));
-      return json_response(200, {{"motions", list}});
-    }
-    if (m != "POST") method_not_allowed("GET, POST");
-    const Principal who = authenticate(req, true);
-    command_gate(who, false);
-    const auto request = control::motion_request_from_json(body_json(req, false), controller_.robot());
-    lock_.require(who.identity);
-    const auto info = controller_.start_motion(request);
-    auto r = json_response(201, control::to_json(info));
-    r.headers.emplace_back("Location", "/api/v1/motions/" + info.id);
-    return r;
-  }
-  rest.remove_prefix(1);  // '/'
-  const auto slash = rest.find('/');
-  const std::string id(rest.substr(0, slash));
-  const std::string_view tail = slash == std::string_view::npos ? std::string_view() : rest.substr(slash);
-  if (!valid_motion_id(id) || (!tail.empty() && tail != "/record.csv"))
-    throw Error(ErrorKind::not_found, "not_found", "no such route");
-  if (m != "GET") method_not_allowed("GET");
-  authenticate(req, false);
-  const auto info = controller_.motion(id);
-  if (!info) throw Error(ErrorKind::not_found, "motion_not_found", "no motion with id " + id);
-  if (tail.empty()) return json_response(200, control::to_json(*info));
-
-  const auto record = controller_.record_path(id);
-  std::error_code ec;
-  if (!record || !std::filesystem::is_regular_file(*record, ec))
-    throw Error(ErrorKind::not_found, "record_not_found",
-                "motion " + id + " has no record (retention may have removed it)");
-  ApiResponse r;
-  r.content_type = "text/csv; charset=utf-8";
-  if (info->status == control::MotionStatus::running || info->status == control::MotionStatus::queued) {
-    // Still being written: answer the complete rows written so far.
-    std::ifstream in(*record, std::ios::binary);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    r.body = ss.str();
-    if (auto nl = r.body.rfind('\n'); nl != std::string::npos) r.body.resize(nl + 1);
-    r.headers.emplace_back("X-Record-Complete", "false");
-  } else {
-    r.file = *record;
-    r.headers.emplace_back("X-Record-Complete", "true");
-  }
-  r.headers.emplace_back("Cache-Control", "no-store");
-  return r;
-}
-
-ApiResponse Api::login(const ApiRequest& req) {
-  if (auth_.blocked(req.remote_address))
-    throw HttpError{429, "too_many_attempts", "too many failed logins from this address; wait a minute"};
+ApiResponse Api::login(const Call& call) {
+  const ApiRequest& req = call.req;
   const json body = body_json(req, false);
   auto it = body.find("token");
   if (it == body.end() || !it->is_string())
     throw Error(ErrorKind::invalid, "invalid_field", "token: a string is required");
+  // Checked first, limited only when invalid (see identify()).
   const auto who = auth_.check_token(it->get<std::string>());
   if (!who) {
+    const bool blocked = auth_.blocked(req.remote_address);
     auth_.note_failure(req.remote_address);
+    if (blocked)
+      throw HttpError{429, "too_many_attempts", "too many invalid tokens from this address; wait a minute"};
     throw HttpError{401, "bad_token", "the token is not valid"};
   }
   if (!req.origin.empty() && !origin_allowed(req.origin))
-    throw HttpError{403, "origin_not_allowed", "logins from origin " + req.origin + " are not allowed"};
+    throw HttpError{403, "origin_not_allowed",
+                    "logins from origin " + printable(req.origin) + " are not allowed"};
   const std::string cookie = auth_.create_session(*who);
   auto r = json_response(200, {{"identity", who->identity}, {"role", to_string(who->role)}});
   r.headers.emplace_back("Set-Cookie", std::string(Auth::kCookieName) + "=" + cookie + "; Path=/; Max-Age=" +
@@ -397,10 +369,23 @@ ApiResponse Api::login(const ApiRequest& req) {
   return r;
 }
 
-std::variant<Principal, ApiResponse> Api::authorize_stream(const ApiRequest& req) {
+ApiResponse Api::logout(const Call& call) {
+  // A logout is a write too: a foreign page must not end the operator's session.
+  if (call.cred.who && call.cred.who->via_cookie) authenticate(call, false);
+  if (auto key = auth_.drop_session_from_cookie_header(call.req.cookie)) hub_.close_session(*key);
+  auto r = json_response(200, {{"status", "ok"}});
+  r.headers.emplace_back("Set-Cookie", std::string(Auth::kCookieName) +
+                                           "=; Path=/; Max-Age=0; HttpOnly; Secure; SameSite=Strict");
+  return r;
+}
+
+std::variant<Principal, ApiResponse> Api::authorize_stream(const ApiRequest& req) noexcept {
   ApiResponse r;
   try {
-    Principal who = authenticate(req, false);
+    Call call;
+    call.req = req;
+    call.cred = identify(req);
+    Principal who = authenticate(call, false);
     if (who.via_cookie && (req.origin.empty() || !origin_allowed(req.origin)))
       throw HttpError{
           403, "origin_not_allowed",
@@ -411,8 +396,13 @@ std::variant<Principal, ApiResponse> Api::authorize_stream(const ApiRequest& req
     r = error_response(e.status, e.code, e.message);
   } catch (const Error& e) {
     r = error_response(http_status(e.kind()), e.code(), e.what());
+  } catch (...) {
+    r = error_response(500, "internal", "the server failed to authorize this stream");
   }
-  metrics_.count_request(r.status);
+  try {
+    metrics_.count_request(r.status);
+  } catch (...) {
+  }
   return r;
 }
 

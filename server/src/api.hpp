@@ -1,7 +1,14 @@
 #pragma once
 // The REST API and the stream's client messages, free of any transport: http_session and
 // websocket_session translate to and from these plain structs. Thread safe.
+//
+// Every byte of an ApiRequest is a stranger's. handle() never throws and always replies
+// exactly once: an answer or an error object, whatever the request holds. Slow work
+// (planning) goes to a bounded Worker so that the calling I/O thread stays free for E-STOP.
+#include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -22,11 +29,12 @@ class Metrics;
 class StreamHub;
 class StreamClient;
 class LiveWatchdog;
+class Worker;
 
 struct ApiRequest {
   std::string method;  // "GET", "POST", ...
   std::string target;  // path and query
-  std::string authorization, cookie, origin;
+  std::string authorization, cookie, origin, sec_fetch_site;
   std::string remote_address;
   std::string body;
 };
@@ -36,24 +44,29 @@ struct ApiResponse {
   std::string content_type = "application/json";
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;
-  std::filesystem::path file;  // when set, the body is this file
+  std::filesystem::path file;          // when set, the body is this file...
+  std::optional<uint64_t> file_bytes;  // ...or its first file_bytes bytes
+  bool authenticated = false;          // the request carried valid credentials
 };
 
 class Api {
  public:
+  // Called exactly once per request, from any thread (possibly before handle() returns).
+  using Reply = std::function<void(ApiResponse)>;
+
   Api(const ServerConfig& config, control::ControllerApi& controller, Auth& auth, OperatorLock& lock,
-      Metrics& metrics, StreamHub& hub, LiveWatchdog& watchdog);
+      Metrics& metrics, StreamHub& hub, LiveWatchdog& watchdog, Worker& worker);
 
   // The origins a cookie-authenticated browser may come from, once the port is known.
   void set_own_origins(std::vector<std::string> origins);
   const std::vector<std::string>& allowed_origins() const { return origins_; }
 
-  ApiResponse handle(const ApiRequest& request);
+  void handle(const ApiRequest& request, Reply reply) noexcept;
   // Authorizes `WS /api/v1/stream`: the principal, or the error to answer instead.
-  std::variant<Principal, ApiResponse> authorize_stream(const ApiRequest& request);
-  // One client→server stream message; the reply to send back (empty for none).
+  std::variant<Principal, ApiResponse> authorize_stream(const ApiRequest& request) noexcept;
+  // One client→server stream message; the reply to send back (empty for none). Never throws.
   std::string handle_stream_message(const Principal& who, uint64_t stream_id, const StreamClient* client,
-                                    std::string_view text);
+                                    std::string_view text) noexcept;
   // The first message on a new stream.
   std::string hello(const Principal& who, double rate_hz) const;
 
@@ -61,15 +74,34 @@ class Api {
   nlohmann::json state_json() const;
 
  private:
-  ApiResponse route(const ApiRequest& req, std::string_view path);
-  ApiResponse route_api(const ApiRequest& req, std::string_view path);
-  Principal authenticate(const ApiRequest& req, bool want_operator);
+  struct Call;  // one request on its way to its reply
+  using CallPtr = std::shared_ptr<Call>;
+  // What identify() found in the request's credentials, before any route looks at it.
+  struct Credentials {
+    std::optional<Principal> who;
+    bool bad_token = false;  // a bearer token was sent and is not valid
+    bool blocked = false;    // ...from an address that had too many of those already
+  };
+
+  // nullopt: the route replies later through `call`.
+  std::optional<ApiResponse> route(const CallPtr& call, std::string_view path);
+  std::optional<ApiResponse> route_api(const CallPtr& call, std::string_view path);
+  std::optional<ApiResponse> commands_route(const CallPtr& call, std::string_view path);
+  std::optional<ApiResponse> motions_route(const CallPtr& call, std::string_view rest);
+  ApiResponse record_csv(const std::string& id, const control::MotionInfo& info);
+  Credentials identify(const ApiRequest& req);
+  Principal authenticate(const Call& call, bool want_operator) const;
   void command_gate(const Principal& who, bool needs_lock);
   nlohmann::json body_json(const ApiRequest& req, bool allow_empty) const;
-  ApiResponse login(const ApiRequest& req);
-  ApiResponse motions_route(const ApiRequest& req, std::string_view rest);
+  ApiResponse login(const Call& call);
+  ApiResponse logout(const Call& call);
   ApiResponse static_file(const ApiRequest& req, std::string_view path);
   bool origin_allowed(const std::string& origin) const;
+  // Runs `job` on the worker; its answer (or its error) completes `call`.
+  void offload(const CallPtr& call, std::function<ApiResponse()> job);
+  // Answers with the state once the loop has taken what was just commanded.
+  void reply_when_taken(const CallPtr& call, std::function<ApiResponse()> answer);
+  void finish(Call& call, ApiResponse response) noexcept;
 
   const ServerConfig& config_;
   control::ControllerApi& controller_;
@@ -78,10 +110,21 @@ class Api {
   Metrics& metrics_;
   StreamHub& hub_;
   LiveWatchdog& watchdog_;
+  Worker& worker_;
   StaticFiles static_;
   RateLimiter commands_;
   RateLimiter increments_;
   std::vector<std::string> origins_;
 };
+
+// Refusals that are not one of the controller's ErrorKinds (401, 403, 405, 429 ...).
+struct HttpError {
+  int status;
+  std::string code;
+  std::string message;
+};
+
+ApiResponse json_response(int status, const nlohmann::json& body);
+ApiResponse error_response(int status, const std::string& code, const std::string& message) noexcept;
 
 }  // namespace telerobot::server

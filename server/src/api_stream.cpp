@@ -1,4 +1,6 @@
-// The stream's client→server messages: subscribe, increment, heartbeat (API.md "Stream").
+// The stream's client→server messages: subscribe, increment, heartbeat, estop (API.md "Stream").
+#include <spdlog/spdlog.h>
+
 #include <cmath>
 
 #include "api.hpp"
@@ -13,40 +15,59 @@ using nlohmann::json;
 
 namespace {
 
-std::string stream_error(const std::optional<json>& seq, const std::string& code,
+// `seq` is echoed only when it is what it should be, a non-negative integer: anything else
+// a client puts there (a string of any bytes, a deep object) is not sent back.
+std::string stream_error(const std::optional<uint64_t>& seq, const std::string& code,
                          const std::string& message) {
   json j{{"type", "error"}, {"error", {{"code", code}, {"message", message}}}};
   if (seq) j["seq"] = *seq;
-  return j.dump();
+  return dump(j);
 }
 
 }  // namespace
 
 std::string Api::hello(const Principal& who, double rate_hz) const {
-  return json{{"type", "hello"},
-              {"identity", who.identity},
-              {"role", to_string(who.role)},
-              {"rate_hz", rate_hz},
-              {"control_rate_hz", hub_.control_rate_hz()},
-              {"lock", lock_json()}}
-      .dump();
+  return dump(json{{"type", "hello"},
+                   {"identity", who.identity},
+                   {"role", to_string(who.role)},
+                   {"rate_hz", rate_hz},
+                   {"control_rate_hz", hub_.control_rate_hz()},
+                   {"lock", lock_json()}});
 }
 
 std::string Api::handle_stream_message(const Principal& who, uint64_t stream_id, const StreamClient* client,
-                                       std::string_view text) {
-  std::optional<json> seq;
+                                       std::string_view text) noexcept {
+  std::optional<uint64_t> seq;
   try {
     const json msg = parse_json(text, config_.limits.max_json_depth);
     if (!msg.is_object())
       throw Error(ErrorKind::invalid, "invalid_message", "a stream message must be a JSON object");
-    if (auto it = msg.find("seq"); it != msg.end()) seq = *it;
+    if (auto it = msg.find("seq"); it != msg.end() && it->is_number_unsigned()) seq = it->get<uint64_t>();
     auto type_it = msg.find("type");
     if (type_it == msg.end() || !type_it->is_string())
       throw Error(ErrorKind::invalid, "invalid_field", "type: a string is required");
-    const std::string type = type_it->get<std::string>();
+    const std::string& type = type_it->get_ref<const std::string&>();
 
+    if (type == "estop") {
+      if (who.role != Role::operator_)
+        return stream_error(seq, "forbidden",
+                            "estop needs the operator role; " + who.identity + " is an observer");
+      // The line goes up first; the `estop` event follows from the loop. (Should the loop
+      // take it between these two lines, the client hears of the estop twice.)
+      controller_.estop();
+      const bool already = controller_.state().controller == control::ControllerState::estop;
+      spdlog::warn("estop by {} (stream {})", who.identity, stream_id);
+      if (already)
+        return dump(json{{"type", "event"},
+                         {"event", "estop"},
+                         {"motion_id", nullptr},
+                         {"message", "emergency stop: already in emergency stop; reset to continue"}});
+      return {};
+    }
     if (type == "heartbeat") {
-      if (who.role == Role::operator_) watchdog_.note_activity(stream_id);
+      // Only the operator who holds the lock keeps the watchdog fed.
+      if (who.role == Role::operator_ && lock_.renew_if_holder(who.identity))
+        watchdog_.note_activity(stream_id);
       return {};
     }
     if (type == "subscribe") {
@@ -54,7 +75,7 @@ std::string Api::handle_stream_message(const Principal& who, uint64_t stream_id,
       if (r == msg.end() || !r->is_number() || !std::isfinite(r->get<double>()) || r->get<double>() <= 0.0)
         throw Error(ErrorKind::invalid, "invalid_field", "rate_hz: a number above 0 is required");
       const double rate = hub_.set_rate(client, r->get<double>());
-      return json{{"type", "subscribed"}, {"rate_hz", rate}}.dump();
+      return dump(json{{"type", "subscribed"}, {"rate_hz", rate}});
     }
     if (type == "increment") {
       if (who.role != Role::operator_)
@@ -64,19 +85,27 @@ std::string Api::handle_stream_message(const Principal& who, uint64_t stream_id,
         return stream_error(seq, "rate_limited", "too many increments per second");
       json body = msg;
       body.erase("type");
-      const auto inc = control::increment_from_json(body);
-      lock_.require(who.identity);
-      watchdog_.note_activity(stream_id);
-      const auto ack = controller_.submit_increment(inc);
-      return json{{"type", "ack"}, {"seq", ack.seq}, {"queued", ack.queued}}.dump();
+      const auto inc = control::increment_from_json(body, controller_.bounds());
+      const auto ack = controller_.submit_increment(inc, [&] {
+        lock_.require(who.identity);
+        watchdog_.note_activity(stream_id);
+      });
+      return dump(json{{"type", "ack"}, {"seq", ack.seq}, {"queued", ack.queued}});
     }
-    throw Error(ErrorKind::invalid, "unknown_type", "unknown message type '" + type + "'");
+    throw Error(ErrorKind::invalid, "unknown_type",
+                "unknown message type '" + printable(type) + "' (subscribe, increment, heartbeat, estop)");
   } catch (const Error& e) {
     return stream_error(seq, e.code(), e.what());
   } catch (const std::exception& e) {
     // One bad message never kills the stream: answer it and go on.
-    return stream_error(seq, "internal", std::string("the server failed on this message: ") + e.what());
+    spdlog::error("stream {}: {}", stream_id, printable(e.what(), 200));
+    try {
+      return stream_error(seq, "internal", "the server failed on this message");
+    } catch (...) {
+    }
+  } catch (...) {
   }
+  return R"({"type":"error","error":{"code":"internal","message":"the server failed on this message"}})";
 }
 
 }  // namespace telerobot::server

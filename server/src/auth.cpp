@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -54,8 +55,9 @@ std::vector<TokenEntry> load_token_file(const std::filesystem::path& file) {
         throw std::runtime_error("role must be operator or observer");
       e.role = role == "operator" ? Role::operator_ : Role::observer;
       e.token = t.at("token").get<std::string>();
-      if (e.token.size() < 16)
-        throw std::runtime_error("token of " + e.identity + " is shorter than 16 characters");
+      if (e.token.size() < Auth::kMinTokenLength)
+        throw std::runtime_error("token of " + e.identity + " is shorter than " +
+                                 std::to_string(Auth::kMinTokenLength) + " characters");
       out.push_back(std::move(e));
     }
   } catch (const std::exception& e) {
@@ -80,12 +82,20 @@ std::optional<std::string> cookie_value(const std::string& header) {
 
 }  // namespace
 
-Auth::Auth(const std::filesystem::path& token_file, double session_ttl_s, int failures_per_minute)
-    : session_ttl_s_(session_ttl_s), failures_per_minute_(failures_per_minute) {
-  if (const char* op = std::getenv("TELEROBOT_OPERATOR_TOKEN"); op && *op)
-    tokens_.push_back({"operator", Role::operator_, op});
-  if (const char* ob = std::getenv("TELEROBOT_OBSERVER_TOKEN"); ob && *ob)
-    tokens_.push_back({"observer", Role::observer, ob});
+Auth::Auth(const std::filesystem::path& token_file, double session_ttl_s, int failures_per_minute,
+           std::size_t max_sessions)
+    : session_ttl_s_(session_ttl_s), failures_per_minute_(failures_per_minute), max_sessions_(max_sessions) {
+  auto from_env = [&](const char* name, const char* identity, Role role) {
+    const char* value = std::getenv(name);
+    if (!value || !*value) return;
+    if (std::strlen(value) < kMinTokenLength)
+      throw Error(ErrorKind::invalid, "bad_config",
+                  std::string(name) + " is shorter than " + std::to_string(kMinTokenLength) +
+                      " characters; use a long random token (e.g. openssl rand -hex 24)");
+    tokens_.push_back({identity, role, value});
+  };
+  from_env("TELEROBOT_OPERATOR_TOKEN", "operator", Role::operator_);
+  from_env("TELEROBOT_OBSERVER_TOKEN", "observer", Role::observer);
   if (!token_file.empty()) {
     auto more = load_token_file(token_file);
     tokens_.insert(tokens_.end(), more.begin(), more.end());
@@ -126,6 +136,7 @@ std::optional<Principal> Auth::check_cookie_header(const std::string& cookie_hea
   }
   Principal p = it->second.who;
   p.via_cookie = true;
+  p.session = key;
   return p;
 }
 
@@ -135,15 +146,38 @@ std::string Auth::create_session(const Principal& who) {
   std::lock_guard lock(mutex_);
   const auto now = Clock::now();
   std::erase_if(sessions_, [&](const auto& kv) { return now > kv.second.expires; });
+  while (sessions_.size() >= max_sessions_) {
+    auto first = std::min_element(sessions_.begin(), sessions_.end(), [](const auto& a, const auto& b) {
+      return a.second.expires < b.second.expires;
+    });
+    sessions_.erase(first);
+  }
   sessions_[sha256(value)] = Session{who, now + ttl};
   return value;
 }
 
-void Auth::drop_session_from_cookie_header(const std::string& cookie_header) {
+std::optional<std::string> Auth::drop_session_from_cookie_header(const std::string& cookie_header) {
   auto value = cookie_value(cookie_header);
-  if (!value) return;
+  if (!value) return std::nullopt;
+  const std::string key = sha256(*value);
   std::lock_guard lock(mutex_);
-  sessions_.erase(sha256(*value));
+  if (sessions_.erase(key) == 0) return std::nullopt;
+  return key;
+}
+
+std::vector<std::string> Auth::expire_sessions() {
+  std::vector<std::string> expired;
+  std::lock_guard lock(mutex_);
+  const auto now = Clock::now();
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    if (now > it->second.expires) {
+      expired.push_back(it->first);
+      it = sessions_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  return expired;
 }
 
 bool Auth::blocked(const std::string& address) {
@@ -158,7 +192,11 @@ bool Auth::blocked(const std::string& address) {
 void Auth::note_failure(const std::string& address) {
   std::lock_guard lock(mutex_);
   if (failures_.size() > 10000) failures_.clear();  // bounded memory under a flood of addresses
-  failures_[address].push_back(Clock::now());
+  auto& times = failures_[address];
+  times.push_back(Clock::now());
+  // Only the newest failures_per_minute matter to blocked(): never more per address.
+  const auto keep = static_cast<std::size_t>(std::max(1, failures_per_minute_));
+  if (times.size() > keep) times.erase(times.begin(), times.end() - static_cast<std::ptrdiff_t>(keep));
 }
 
 }  // namespace telerobot::server

@@ -18,6 +18,7 @@ struct Principal {
   std::string identity;  // the lock belongs to this
   Role role = Role::observer;
   bool via_cookie = false;
+  std::string session;  // via_cookie: the session's key (streams close with the session)
 };
 
 struct TokenEntry {
@@ -32,17 +33,27 @@ class Auth {
 
   // Tokens from the environment (TELEROBOT_OPERATOR_TOKEN, TELEROBOT_OBSERVER_TOKEN) and the
   // optional token file; without any operator token, one is made at random (generated_token()).
-  Auth(const std::filesystem::path& token_file, double session_ttl_s, int failures_per_minute);
+  // Throws Error(invalid) for a token shorter than kMinTokenLength: a short token could be
+  // guessed, and failed-login limiting does not stand in for entropy.
+  Auth(const std::filesystem::path& token_file, double session_ttl_s, int failures_per_minute,
+       std::size_t max_sessions = 1000);
+  static constexpr std::size_t kMinTokenLength = 16;
 
   // Constant time over every known token; nullopt when none matches.
   std::optional<Principal> check_token(const std::string& token) const;
   // A session cookie value from a Cookie header; nullopt when absent, unknown or expired.
   std::optional<Principal> check_cookie_header(const std::string& cookie_header);
   // A new session for `who`; returns the cookie value.
+  // A new session for `who`; returns the cookie value. Beyond max_sessions the session
+  // closest to expiry is dropped.
   std::string create_session(const Principal& who);
-  void drop_session_from_cookie_header(const std::string& cookie_header);
+  // Logout: the dropped session's key (Principal::session), if there was one.
+  std::optional<std::string> drop_session_from_cookie_header(const std::string& cookie_header);
+  // Drops expired sessions; returns their keys.
+  std::vector<std::string> expire_sessions();
 
-  // Failed-attempt limiter, per remote address.
+  // Failed-attempt limiter, per remote address: only invalid credentials count, and only
+  // invalid credentials are refused while an address is blocked.
   bool blocked(const std::string& address);
   void note_failure(const std::string& address);
 
@@ -63,6 +74,7 @@ class Auth {
   std::string console_token_;
   double session_ttl_s_;
   int failures_per_minute_;
+  std::size_t max_sessions_;
 
   mutable std::mutex mutex_;
   std::map<std::string, Session> sessions_;  // keyed by SHA-256 of the cookie value

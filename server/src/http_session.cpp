@@ -5,6 +5,7 @@
 
 #include "api.hpp"
 #include "json_body.hpp"
+#include "limited_file.hpp"
 #include "metrics.hpp"
 #include "net_fail.hpp"
 #include "websocket_session.hpp"
@@ -31,28 +32,47 @@ void common_headers(http::response<Body>& res, const ApiResponse& r) {
   res.set("Cross-Origin-Opener-Policy", "same-origin");
   for (const auto& [k, v] : r.headers) res.insert(k, v);
 }
+
+ApiRequest to_api_request(const http::request<http::string_body>& req, const std::string& remote) {
+  ApiRequest a;
+  a.method = std::string(req.method_string());
+  a.target = std::string(req.target());
+  a.authorization = std::string(req[http::field::authorization]);
+  a.cookie = std::string(req[http::field::cookie]);
+  a.origin = std::string(req[http::field::origin]);
+  a.sec_fetch_site = std::string(req["Sec-Fetch-Site"]);
+  a.remote_address = remote;
+  a.body = req.body();
+  return a;
+}
 }  // namespace
 
-HttpSession::HttpSession(net::ip::tcp::socket&& socket, ServerContext& ctx, std::string remote_address,
-                         bool admitted)
-    : stream_(std::move(socket), ctx.tls),
-      ctx_(ctx),
-      remote_address_(std::move(remote_address)),
-      admitted_(admitted) {
+HttpSession::HttpSession(net::ip::tcp::socket&& socket, ServerContext& ctx,
+                         std::shared_ptr<ConnectionSlot> slot)
+    : stream_(std::move(socket), ctx.tls), ctx_(ctx), slot_(std::move(slot)) {
   ++ctx_.metrics.connections_open;
 }
 
 HttpSession::~HttpSession() {
   --ctx_.metrics.connections_open;
-  if (admitted_) ctx_.connections.release(remote_address_);
 }
 
 void HttpSession::run() {
+  slot_->set_evict([weak = weak_from_this()] {
+    if (auto self = weak.lock()) net::post(self->stream_.get_executor(), [self] { self->evict(); });
+  });
   net::dispatch(stream_.get_executor(), [self = shared_from_this()] {
     beast::get_lowest_layer(self->stream_).expires_after(secs(self->ctx_.config.limits.handshake_timeout_s));
     self->stream_.async_handshake(net::ssl::stream_base::server,
                                   [self](beast::error_code ec) { self->on_handshake(ec); });
   });
+}
+
+// Evicted to make room for a newer connection: drop it without a word (it has not
+// authenticated, and may be half-open).
+void HttpSession::evict() {
+  ++ctx_.metrics.connections_evicted;
+  beast::get_lowest_layer(stream_).close();
 }
 
 void HttpSession::on_handshake(beast::error_code ec) {
@@ -64,8 +84,11 @@ void HttpSession::do_read() {
   parser_.emplace();
   parser_->body_limit(ctx_.config.limits.max_body_bytes);
   parser_->header_limit(static_cast<std::uint32_t>(ctx_.config.limits.max_header_bytes));
-  // One deadline for the whole request: a client that trickles bytes cannot hold it open.
-  beast::get_lowest_layer(stream_).expires_after(secs(ctx_.config.limits.idle_timeout_s));
+  // One deadline for the whole request: a client that trickles bytes cannot hold it open;
+  // a connection that has not yet shown a valid token gets the short one.
+  const auto& lim = ctx_.config.limits;
+  beast::get_lowest_layer(stream_).expires_after(secs(
+      slot_->authenticated() ? lim.idle_timeout_s : std::min(lim.idle_timeout_s, lim.handshake_timeout_s)));
   http::async_read(
       stream_, buffer_, *parser_,
       [self = shared_from_this()](beast::error_code ec, std::size_t n) { self->on_read(ec, n); });
@@ -83,30 +106,38 @@ void HttpSession::on_read(beast::error_code ec, std::size_t) {
   if (ec && ec.category() == beast::error_code(http::error::bad_target).category())
     return send_error_and_close(400, "bad_request", "the request is not valid HTTP/1.1");
   if (ec) return fail(ec, "read");
-  if (!admitted_)
-    return send_error_and_close(429, "too_many_connections", "too many connections from this address");
+  try {
+    dispatch_request();
+  } catch (const std::exception& e) {
+    // The last catch for this connection: answer it, close it, and nothing else changes.
+    spdlog::error("request from {}: {}", slot_->address(), printable(e.what(), 200));
+    send_error_and_close(500, "internal", "the server failed to answer this request");
+  }
+}
+
+void HttpSession::dispatch_request() {
   if (beast::websocket::is_upgrade(parser_->get())) return upgrade();
   handle_request();
 }
 
 void HttpSession::handle_request() {
   const auto& req = parser_->get();
-  ApiRequest a;
-  a.method = std::string(req.method_string());
-  a.target = std::string(req.target());
-  a.authorization = std::string(req[http::field::authorization]);
-  a.cookie = std::string(req[http::field::cookie]);
-  a.origin = std::string(req[http::field::origin]);
-  a.remote_address = remote_address_;
-  a.body = req.body();
   if (ctx_.shutting_down) {
     ApiResponse r;
     r.status = 503;
     r.body = error_json("shutting_down", "the server is shutting down");
     return send(std::move(r), false);
   }
-  ApiResponse r = ctx_.api.handle(a);
-  send(std::move(r), req.keep_alive());
+  const bool keep_alive = req.keep_alive();
+  // The reply may come from another thread (the planner, the controller): back to our strand.
+  ctx_.api.handle(to_api_request(req, slot_->address()),
+                  [self = shared_from_this(), keep_alive](ApiResponse r) {
+                    auto shared = std::make_shared<ApiResponse>(std::move(r));
+                    net::post(self->stream_.get_executor(), [self, shared, keep_alive] {
+                      if (shared->authenticated) self->slot_->mark_authenticated();
+                      self->send(std::move(*shared), keep_alive);
+                    });
+                  });
 }
 
 void HttpSession::upgrade() {
@@ -115,49 +146,47 @@ void HttpSession::upgrade() {
   if (auto q = target.find('?'); q != std::string_view::npos) target = target.substr(0, q);
   if (target != "/api/v1/stream")
     return send_error_and_close(404, "not_found", "WebSocket upgrades are served at /api/v1/stream only");
-  ApiRequest a;
-  a.method = "GET";
-  a.target = std::string(req.target());
-  a.authorization = std::string(req[http::field::authorization]);
-  a.cookie = std::string(req[http::field::cookie]);
-  a.origin = std::string(req[http::field::origin]);
-  a.remote_address = remote_address_;
-  auto verdict = ctx_.api.authorize_stream(a);
+  auto verdict = ctx_.api.authorize_stream(to_api_request(req, slot_->address()));
   if (auto* err = std::get_if<ApiResponse>(&verdict)) return send(std::move(*err), false);
+  slot_->mark_authenticated();
   beast::get_lowest_layer(stream_).expires_never();
-  auto ws = std::make_shared<WebsocketSession>(std::move(stream_), ctx_, std::get<Principal>(verdict),
-                                               remote_address_);
-  // The connection's slot in the per-address count moves with it.
-  ws->adopt_connection_slot(admitted_);
-  admitted_ = false;
+  // The connection's slot moves with it.
+  auto ws = std::make_shared<WebsocketSession>(std::move(stream_), ctx_, std::get<Principal>(verdict), slot_);
   ws->run(parser_->release());
+}
+
+template <class Message>
+void HttpSession::write(std::shared_ptr<Message> res, bool close) {
+  response_ = res;
+  http::async_write(stream_, *res, [self = shared_from_this(), close](beast::error_code e, std::size_t n) {
+    self->on_write(close, e, n);
+  });
 }
 
 void HttpSession::send(ApiResponse&& r, bool keep_alive) {
   const unsigned version = parser_ ? parser_->get().version() : 11;
   const bool close = !keep_alive;
   if (!r.file.empty()) {
-    http::file_body::value_type body;
+    using FileBody = http::basic_file_body<LimitedFile>;
+    FileBody::value_type body;
     beast::error_code ec;
-    body.open(r.file.c_str(), beast::file_mode::scan, ec);
-    if (ec) {
-      r.status = 404;
-      r.file.clear();
-      r.content_type = "application/json";
-      r.body = error_json("not_found", "the file cannot be read");
-    } else {
-      auto res = std::make_shared<http::response<http::file_body>>(
+    LimitedFile file;
+    file.open(r.file.c_str(), beast::file_mode::scan, ec);
+    if (!ec && r.file_bytes) file.set_limit(*r.file_bytes);
+    if (!ec) body.reset(std::move(file), ec);
+    if (!ec) {
+      auto res = std::make_shared<http::response<FileBody>>(
           std::piecewise_construct, std::make_tuple(std::move(body)),
           std::make_tuple(static_cast<http::status>(r.status), version));
       common_headers(*res, r);
       res->keep_alive(keep_alive);
       res->prepare_payload();
-      response_ = res;
-      return http::async_write(stream_, *res,
-                               [self = shared_from_this(), close](beast::error_code e, std::size_t n) {
-                                 self->on_write(close, e, n);
-                               });
+      return write(std::move(res), close);
     }
+    r.status = 404;
+    r.file.clear();
+    r.content_type = "application/json";
+    r.body = error_json("not_found", "the file cannot be read");
   }
   auto res =
       std::make_shared<http::response<http::string_body>>(static_cast<http::status>(r.status), version);
@@ -165,10 +194,7 @@ void HttpSession::send(ApiResponse&& r, bool keep_alive) {
   res->body() = std::move(r.body);
   res->keep_alive(keep_alive);
   res->prepare_payload();
-  response_ = res;
-  http::async_write(stream_, *res, [self = shared_from_this(), close](beast::error_code e, std::size_t n) {
-    self->on_write(close, e, n);
-  });
+  write(std::move(res), close);
 }
 
 void HttpSession::send_error_and_close(int status, const std::string& code, const std::string& message) {

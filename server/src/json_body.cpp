@@ -20,11 +20,15 @@ nlohmann::json parse_json(std::string_view text, int max_depth) {
   try {
     return nlohmann::json::parse(text.begin(), text.end(), check);
   } catch (const std::length_error&) {
-  } catch (const nlohmann::json::out_of_range& e) {
-    throw Error(ErrorKind::invalid, "invalid_number",
-                "a number in the body is out of range: " + std::string(e.what()));
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(ErrorKind::invalid, "malformed_json", std::string("the body is not valid JSON: ") + e.what());
+  } catch (const nlohmann::json::out_of_range&) {
+    throw Error(ErrorKind::invalid, "invalid_number", "a number in the body is out of range for a double");
+  } catch (const nlohmann::json::parse_error& e) {
+    // nlohmann's message quotes the bytes it last read: client bytes, so only printable.
+    std::string_view why = e.what();
+    if (const auto p = why.find("] "); p != std::string_view::npos) why.remove_prefix(p + 2);
+    throw Error(ErrorKind::invalid, "malformed_json", "the body is not valid JSON: " + printable(why, 160));
+  } catch (const nlohmann::json::exception&) {
+    throw Error(ErrorKind::invalid, "malformed_json", "the body is not valid JSON");
   }
   if (too_deep)
     throw Error(ErrorKind::invalid, "too_deep",
@@ -32,8 +36,20 @@ nlohmann::json parse_json(std::string_view text, int max_depth) {
   throw Error(ErrorKind::invalid, "malformed_json", "the body is not valid JSON");
 }
 
-std::string error_json(const std::string& code, const std::string& message) {
-  return nlohmann::json{{"error", {{"code", code}, {"message", message}}}}.dump();
+std::string dump(const nlohmann::json& j) noexcept {
+  try {
+    return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  } catch (...) {
+    return "null";
+  }
+}
+
+std::string error_json(const std::string& code, const std::string& message) noexcept {
+  try {
+    return dump(nlohmann::json{{"error", {{"code", code}, {"message", message}}}});
+  } catch (...) {
+    return R"({"error":{"code":"internal","message":"the server failed to describe this error"}})";
+  }
 }
 
 int http_status(ErrorKind kind) noexcept {
@@ -46,6 +62,10 @@ int http_status(ErrorKind kind) noexcept {
       return 409;
     case ErrorKind::not_found:
       return 404;
+    case ErrorKind::too_many:
+      return 429;
+    case ErrorKind::unavailable:
+      return 503;
     case ErrorKind::internal:
       break;
   }

@@ -1,6 +1,8 @@
 #include "listener.hpp"
 
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
+
 #include <boost/asio/strand.hpp>
 
 #include "http_session.hpp"
@@ -10,8 +12,19 @@ namespace telerobot::server {
 
 namespace net = boost::asio;
 
+std::size_t raise_file_limit(std::size_t wanted) {
+  rlimit rl{};
+  if (getrlimit(RLIMIT_NOFILE, &rl) != 0) return 0;
+  if (rl.rlim_cur < wanted && rl.rlim_cur < rl.rlim_max) {
+    rl.rlim_cur = std::min<rlim_t>(rl.rlim_max, wanted);
+    setrlimit(RLIMIT_NOFILE, &rl);
+    getrlimit(RLIMIT_NOFILE, &rl);
+  }
+  return static_cast<std::size_t>(rl.rlim_cur);
+}
+
 Listener::Listener(net::io_context& ioc, net::ip::tcp::endpoint endpoint, ServerContext& ctx)
-    : ioc_(ioc), acceptor_(net::make_strand(ioc)), ctx_(ctx) {
+    : ioc_(ioc), acceptor_(net::make_strand(ioc)), backoff_(acceptor_.get_executor()), ctx_(ctx) {
   acceptor_.open(endpoint.protocol());
   acceptor_.set_option(net::socket_base::reuse_address(true));
   acceptor_.bind(endpoint);
@@ -26,6 +39,7 @@ void Listener::stop() {
   net::post(acceptor_.get_executor(), [self = shared_from_this()] {
     boost::system::error_code ec;
     self->acceptor_.close(ec);
+    self->backoff_.cancel();
   });
 }
 
@@ -37,20 +51,47 @@ void Listener::do_accept() {
                          });
 }
 
+void Listener::back_off() {
+  // Out of descriptors: the pending connection stays in the backlog, so accepting again at
+  // once would spin. Free the oldest unauthenticated connection and wait a moment.
+  ++ctx_.metrics.accept_backoffs;
+  if (!warned_fds_) {
+    spdlog::warn("accept: out of file descriptors; evicting unauthenticated connections and backing off");
+    warned_fds_ = true;
+  }
+  ctx_.connections.evict_oldest_unauthenticated();
+  backoff_.expires_after(std::chrono::milliseconds(50));
+  backoff_.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+    if (!ec && self->acceptor_.is_open()) self->do_accept();
+  });
+}
+
 void Listener::on_accept(boost::system::error_code ec, net::ip::tcp::socket socket) {
   if (ec == net::error::operation_aborted || !acceptor_.is_open()) return;  // stopped
+  if (ec == net::error::no_descriptors || ec.value() == ENFILE || ec == net::error::no_buffer_space ||
+      ec == net::error::no_memory)
+    return back_off();
+  warned_fds_ = false;
   if (ec) {
-    spdlog::warn("accept: {}", ec.message());
-  } else {
+    spdlog::debug("accept: {}", ec.message());
+    return do_accept();
+  }
+  try {
     boost::system::error_code ep_ec;
     const auto remote = socket.remote_endpoint(ep_ec);
     if (!ep_ec) {
-      std::string address = remote.address().to_string();
       ++ctx_.metrics.connections_total;
-      const bool admitted = ctx_.connections.acquire(address);
-      if (!admitted) ++ctx_.metrics.connections_refused;
-      std::make_shared<HttpSession>(std::move(socket), ctx_, std::move(address), admitted)->run();
+      auto slot = ctx_.connections.admit(remote.address().to_string());
+      if (!slot) {
+        // Every connection under the cap has authenticated: refuse this one before any TLS.
+        ++ctx_.metrics.connections_refused;
+        socket.close(ep_ec);
+      } else {
+        std::make_shared<HttpSession>(std::move(socket), ctx_, std::move(slot))->run();
+      }
     }
+  } catch (const std::exception& e) {
+    spdlog::error("accept: {}", e.what());
   }
   do_accept();
 }

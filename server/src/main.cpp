@@ -19,6 +19,7 @@
 #include "telerobot/control/controller.hpp"
 #include "telerobot/control/json_io.hpp"
 #include "tls.hpp"
+#include "worker.hpp"
 
 namespace net = boost::asio;
 using namespace telerobot;
@@ -64,6 +65,8 @@ int run(const Flags& flags) {
   options.robot = arm::RobotConfig::load(config.resolve(config.robot_config));
   options.data_dir = data_dir;
   options.record_retention = config.record_retention;
+  options.record_retention_bytes = config.record_retention_bytes;
+  options.max_queued_increments = config.max_queued_increments;
   options.watchdog_stops_high_level = config.watchdog_stops_high_level;
   options.rt_priority = config.rt_priority;
   options.rt_cpu = config.rt_cpu;
@@ -80,8 +83,10 @@ int run(const Flags& flags) {
 
   net::io_context ioc(config.io_threads);
   Metrics metrics;
-  StreamHub hub(ioc.get_executor(), control_rate_hz, config.stream.flush_interval_s, metrics);
-  Auth auth(config.resolve(config.token_file), config.session_ttl_s, config.limits.login_failures_per_minute);
+  StreamHub hub(ioc.get_executor(), control_rate_hz, config.stream.flush_interval_s, metrics,
+                config.stream.min_rate_hz);
+  Auth auth(config.resolve(config.token_file), config.session_ttl_s, config.limits.login_failures_per_minute,
+            config.max_sessions);
   OperatorLock lock(config.default_lease_s, config.max_lease_s);
   lock.on_change([&hub](const LockView& v) {
     nlohmann::json ev{
@@ -99,9 +104,15 @@ int run(const Flags& flags) {
   controller.set_event_sink([&hub](const control::Event& e) { hub.broadcast(control::to_json(e).dump()); });
   LiveWatchdog watchdog(ioc.get_executor(), controller, hub, metrics, config.watchdog_timeout_s);
   watchdog.set_controller_emits_event(true);  // halt_live() announces `watchdog` itself
-  Api api(config, controller, auth, lock, metrics, hub, watchdog);
-  ServerContext ctx{
-      config, api, metrics, hub, watchdog, tls, ConnectionTracker(config.limits.max_connections_per_address)};
+  Worker planner(config.limits.planner_threads, config.limits.max_queued_jobs);
+  Api api(config, controller, auth, lock, metrics, hub, watchdog, planner);
+  const std::size_t fds = raise_file_limit(config.limits.max_connections + 128);
+  if (fds < config.limits.max_connections + 64)
+    spdlog::warn(
+        "open-file limit {} is below limits.max_connections {} (+64): accept backs off when it runs out", fds,
+        config.limits.max_connections);
+  ConnectionRegistry connections(config.limits.max_connections_per_address, config.limits.max_connections);
+  ServerContext ctx{config, api, metrics, hub, watchdog, tls, connections};
 
   const auto endpoint = net::ip::tcp::endpoint(net::ip::make_address(config.bind), config.port);
   auto listener = std::make_shared<Listener>(ioc, endpoint, ctx);
@@ -109,7 +120,15 @@ int run(const Flags& flags) {
   api.set_own_origins(own_origins(config.bind, port));
 
   controller.start();
-  watchdog.start([&lock] { lock.expire(); });
+  if (const auto warning = controller.realtime_warning(); !warning.empty())
+    spdlog::warn("control loop: {}", warning);
+  unsigned ticks = 0;
+  watchdog.start([&] {
+    lock.expire();
+    // Once a second: expired browser sessions end, and so do their streams.
+    if (++ticks % 50 == 0)
+      for (const auto& session : auth.expire_sessions()) hub.close_session(session);
+  });
   listener->run();
 
   const std::string base = "https://" + host_for_url(config.bind) + ":" + std::to_string(port);
@@ -133,6 +152,7 @@ int run(const Flags& flags) {
     listener->stop();
     watchdog.stop();
     stopper = std::thread([&] {
+      planner.stop();  // waits for a plan that is being computed (bounded by RequestBounds)
       controller.shutdown();
       net::post(ioc, [&] {
         hub.close_all();
@@ -142,9 +162,23 @@ int run(const Flags& flags) {
     });
   });
 
+  // The last catch of every I/O thread: a handler that throws is logged and the thread goes
+  // on serving; the process and the control loop never end for it.
+  auto serve = [&ioc] {
+    for (;;) {
+      try {
+        ioc.run();
+        return;
+      } catch (const std::exception& e) {
+        spdlog::error("I/O thread: {}", printable(e.what(), 200));
+      } catch (...) {
+        spdlog::error("I/O thread: unknown exception");
+      }
+    }
+  };
   std::vector<std::thread> threads;
-  for (int i = 1; i < config.io_threads; ++i) threads.emplace_back([&ioc] { ioc.run(); });
-  ioc.run();
+  for (int i = 1; i < config.io_threads; ++i) threads.emplace_back(serve);
+  serve();
   for (auto& t : threads) t.join();
   if (stopper.joinable()) stopper.join();
   controller.shutdown();

@@ -81,8 +81,13 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   family(o, "telerobot_connections_total", "counter", "Accepted TCP connections.");
   o << "telerobot_connections_total " << connections_total.load() << '\n';
   family(o, "telerobot_connections_refused_total", "counter",
-         "Connections refused by the per-address limit.");
+         "Connections closed at accept: every connection under a cap had authenticated.");
   o << "telerobot_connections_refused_total " << connections_refused.load() << '\n';
+  family(o, "telerobot_connections_evicted_total", "counter",
+         "Unauthenticated connections closed to make room for new ones.");
+  o << "telerobot_connections_evicted_total " << connections_evicted.load() << '\n';
+  family(o, "telerobot_accept_backoffs_total", "counter", "Times accepting paused: out of file descriptors.");
+  o << "telerobot_accept_backoffs_total " << accept_backoffs.load() << '\n';
   family(o, "telerobot_streams_open", "gauge", "Open WebSocket streams.");
   o << "telerobot_streams_open " << streams_open.load() << '\n';
   family(o, "telerobot_stream_messages_sent_total", "counter", "WebSocket messages written to clients.");

@@ -18,6 +18,8 @@ class Metrics {
   std::atomic<int64_t> connections_open{0};
   std::atomic<uint64_t> connections_total{0};
   std::atomic<uint64_t> connections_refused{0};
+  std::atomic<uint64_t> connections_evicted{0};
+  std::atomic<uint64_t> accept_backoffs{0};
   std::atomic<int64_t> streams_open{0};
   std::atomic<uint64_t> ws_messages_sent{0};
   std::atomic<uint64_t> ws_messages_dropped{0};

@@ -73,6 +73,14 @@ void OperatorLock::require(const std::string& identity) {
   expires_ = now + seconds(lease_s_);
 }
 
+bool OperatorLock::renew_if_holder(const std::string& identity) {
+  std::lock_guard lock(mutex_);
+  const auto now = Clock::now();
+  if (!holder_ || now >= expires_ || *holder_ != identity) return false;
+  expires_ = now + seconds(lease_s_);
+  return true;
+}
+
 void OperatorLock::expire() {
   bool changed = false;
   {

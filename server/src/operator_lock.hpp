@@ -33,6 +33,8 @@ class OperatorLock {
   // For commands: throws Error(conflict, "lock_required"/"lock_held") unless `identity`
   // holds the lock, and renews the lease.
   void require(const std::string& identity);
+  // Renews the lease and answers true when `identity` holds the lock; false otherwise.
+  bool renew_if_holder(const std::string& identity);
   // Drops an expired lease; call periodically.
   void expire();
 

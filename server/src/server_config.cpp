@@ -86,6 +86,8 @@ ServerConfig ServerConfig::load(const std::filesystem::path& file) {
   read_path(auth, "token_file", c.token_file, file, "auth.");
   read(auth, "session_ttl_s", c.session_ttl_s, file, "auth.");
   read(auth, "login_failures_per_minute", c.limits.login_failures_per_minute, file, "auth.");
+  read(auth, "max_sessions", c.max_sessions, file, "auth.");
+  if (c.max_sessions < 1) bad(file, "auth.max_sessions", "must be at least 1");
 
   const json& lock = section(doc, "lock", file);
   read(lock, "default_lease_s", c.default_lease_s, file, "lock.");
@@ -102,6 +104,14 @@ ServerConfig ServerConfig::load(const std::filesystem::path& file) {
   read(lim, "handshake_timeout_s", l.handshake_timeout_s, file, "limits.");
   read(lim, "idle_timeout_s", l.idle_timeout_s, file, "limits.");
   read(lim, "max_connections_per_address", l.max_connections_per_address, file, "limits.");
+  read(lim, "max_connections", l.max_connections, file, "limits.");
+  read(lim, "planner_threads", l.planner_threads, file, "limits.");
+  read(lim, "max_queued_jobs", l.max_queued_jobs, file, "limits.");
+  read(lim, "max_queued_increments", c.max_queued_increments, file, "limits.");
+  if (l.max_connections_per_address < 1 || l.max_connections < l.max_connections_per_address)
+    bad(file, "limits.max_connections", "need 1 <= max_connections_per_address <= max_connections");
+  if (l.planner_threads < 1 || l.planner_threads > 16) bad(file, "limits.planner_threads", "must be 1..16");
+  if (c.max_queued_increments < 1) bad(file, "limits.max_queued_increments", "must be at least 1");
   read(lim, "commands_per_s", l.commands_per_s, file, "limits.");
   read(lim, "command_burst", l.command_burst, file, "limits.");
   read(lim, "increments_per_s", l.increments_per_s, file, "limits.");
@@ -111,6 +121,9 @@ ServerConfig ServerConfig::load(const std::filesystem::path& file) {
 
   const json& st = section(doc, "stream", file);
   read(st, "default_rate_hz", c.stream.default_rate_hz, file, "stream.");
+  read(st, "min_rate_hz", c.stream.min_rate_hz, file, "stream.");
+  if (!(c.stream.min_rate_hz > 0) || !(c.stream.default_rate_hz >= c.stream.min_rate_hz))
+    bad(file, "stream.min_rate_hz", "need 0 < min_rate_hz <= default_rate_hz");
   read(st, "flush_interval_s", c.stream.flush_interval_s, file, "stream.");
   read(st, "send_buffer_limit_bytes", c.stream.send_buffer_limit_bytes, file, "stream.");
   read(st, "socket_send_buffer_bytes", c.stream.socket_send_buffer_bytes, file, "stream.");
@@ -123,6 +136,7 @@ ServerConfig ServerConfig::load(const std::filesystem::path& file) {
 
   const json& rec = section(doc, "records", file);
   read(rec, "retention", c.record_retention, file, "records.");
+  read(rec, "retention_bytes", c.record_retention_bytes, file, "records.");
 
   const json& rt = section(doc, "realtime", file);
   read(rt, "priority", c.rt_priority, file, "realtime.");

@@ -3,6 +3,7 @@
 // Relative paths in the file are taken from the repository root, the parent of the
 // config file's directory.
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -15,10 +16,14 @@ struct LimitsConfig {
   std::size_t max_ws_message_bytes = 64 * 1024;
   int max_json_depth = 32;
   std::size_t max_header_bytes = 8 * 1024;
-  double handshake_timeout_s = 10.0;
+  // TLS handshake, and every read of a connection that has not yet authenticated.
+  double handshake_timeout_s = 5.0;
   double idle_timeout_s = 60.0;  // HTTP keep-alive; WebSocket: no pong within this closes
   std::size_t max_connections_per_address = 64;
-  double commands_per_s = 20.0;  // per identity, token bucket
+  std::size_t max_connections = 1000;  // in all; the fd limit is raised to fit
+  int planner_threads = 1;             // the worker for plans and motion starts
+  std::size_t max_queued_jobs = 4;     // more waiting plans: 503 busy
+  double commands_per_s = 20.0;        // per identity, token bucket
   double command_burst = 40.0;
   double increments_per_s = 500.0;
   double increment_burst = 500.0;
@@ -27,6 +32,7 @@ struct LimitsConfig {
 
 struct StreamConfig {
   double default_rate_hz = 50.0;
+  double min_rate_hz = 1.0;        // subscribe rates are clamped to [min_rate_hz, control rate]
   double flush_interval_s = 0.02;  // a telemetry message at most this often per client
   std::size_t send_buffer_limit_bytes = 256 * 1024;
   int socket_send_buffer_bytes = 64 * 1024;  // 0 keeps the kernel's autotuning
@@ -52,6 +58,9 @@ struct ServerConfig {
   double watchdog_timeout_s = 0.5;
   bool watchdog_stops_high_level = false;
   std::size_t record_retention = 200;
+  uint64_t record_retention_bytes = 2ull << 30;
+  std::size_t max_queued_increments = 256;
+  std::size_t max_sessions = 1000;  // browser sessions; the oldest goes first
   int rt_priority = 80;
   int rt_cpu = -1;
   std::string log_level = "info";

@@ -10,23 +10,37 @@
 namespace telerobot::server {
 
 StreamHub::StreamHub(boost::asio::any_io_executor executor, double control_rate_hz, double flush_interval_s,
-                     Metrics& metrics)
+                     Metrics& metrics, double min_rate_hz)
     : strand_(boost::asio::make_strand(executor)),
       control_rate_hz_(control_rate_hz),
       flush_interval_s_(flush_interval_s),
+      min_rate_hz_(std::min(min_rate_hz, control_rate_hz)),
       metrics_(metrics) {}
 
 unsigned StreamHub::divisor_for(double rate_hz) const {
-  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) rate_hz = control_rate_hz_;
-  rate_hz = std::min(rate_hz, control_rate_hz_);
+  // Clamped before dividing: a rate of 1e-300 must not overflow the divisor.
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) rate_hz = min_rate_hz_;
+  rate_hz = std::clamp(rate_hz, min_rate_hz_, control_rate_hz_);
   return std::max(1u, static_cast<unsigned>(std::lround(control_rate_hz_ / rate_hz)));
 }
 
-double StreamHub::join(const std::shared_ptr<StreamClient>& client, double rate_hz) {
+double StreamHub::join(const std::shared_ptr<StreamClient>& client, double rate_hz, std::string session) {
   const unsigned d = divisor_for(rate_hz);
   std::lock_guard lock(mutex_);
-  members_.push_back(Member{client, client.get(), d});
+  members_.push_back(Member{client, client.get(), d, std::move(session)});
   return control_rate_hz_ / d;
+}
+
+void StreamHub::close_session(const std::string& session) {
+  if (session.empty()) return;
+  std::vector<std::shared_ptr<StreamClient>> clients;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& m : members_)
+      if (m.session == session)
+        if (auto c = m.client.lock()) clients.push_back(std::move(c));
+  }
+  for (const auto& c : clients) c->close();
 }
 
 double StreamHub::set_rate(const StreamClient* client, double rate_hz) {

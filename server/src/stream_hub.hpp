@@ -33,12 +33,16 @@ class StreamClient {
 class StreamHub {
  public:
   StreamHub(boost::asio::any_io_executor executor, double control_rate_hz, double flush_interval_s,
-            Metrics& metrics);
+            Metrics& metrics, double min_rate_hz = 1.0);
 
-  // `rate_hz` is clamped to (0, control rate]. Returns the rate in effect.
-  double join(const std::shared_ptr<StreamClient>& client, double rate_hz);
+  // `rate_hz` is clamped to [min_rate_hz, control rate] (anything not a positive finite
+  // number gets the minimum). Returns the rate in effect. `session`: the browser session
+  // the stream belongs to (empty for a bearer token).
+  double join(const std::shared_ptr<StreamClient>& client, double rate_hz, std::string session = {});
   double set_rate(const StreamClient* client, double rate_hz);
   void leave(const StreamClient* client);
+  // Closes every stream of a browser session (logout, expiry).
+  void close_session(const std::string& session);
   std::size_t size() const;
 
   // The controller's telemetry sink: copies and posts, never blocks on the network.
@@ -55,6 +59,7 @@ class StreamHub {
     std::weak_ptr<StreamClient> client;
     const StreamClient* key;
     unsigned divisor;  // every divisor-th control cycle goes to this client
+    std::string session;
   };
   struct RateClass {
     std::string pending;  // comma-joined sample objects
@@ -68,6 +73,7 @@ class StreamHub {
   boost::asio::strand<boost::asio::any_io_executor> strand_;
   double control_rate_hz_;
   double flush_interval_s_;
+  double min_rate_hz_;
   Metrics& metrics_;
   mutable std::mutex mutex_;
   std::vector<Member> members_;

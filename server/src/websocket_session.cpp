@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api.hpp"
+#include "json_body.hpp"
 #include "live_watchdog.hpp"
 #include "metrics.hpp"
 #include "net_fail.hpp"
@@ -34,16 +35,15 @@ void fail(beast::error_code ec, const char* what) {
 }
 
 WebsocketSession::WebsocketSession(beast::ssl_stream<beast::tcp_stream>&& stream, ServerContext& ctx,
-                                   Principal who, std::string remote_address)
+                                   Principal who, std::shared_ptr<ConnectionSlot> slot)
     : ws_(std::move(stream)),
       ctx_(ctx),
       who_(std::move(who)),
-      remote_address_(std::move(remote_address)),
+      slot_(std::move(slot)),
       id_(ctx.next_stream_id++) {}
 
 WebsocketSession::~WebsocketSession() {
   finish();
-  if (owns_slot_) ctx_.connections.release(remote_address_);
 }
 
 void WebsocketSession::run(beast::http::request<beast::http::string_body> request) {
@@ -54,12 +54,18 @@ void WebsocketSession::run(beast::http::request<beast::http::string_body> reques
       [](websocket::response_type& res) { res.set(beast::http::field::server, "telerobotd"); }));
   // The size limit is ours, not Beast's: Beast fails an oversized message by closing at
   // once (1009, no word to the client), so do_read reads at most one byte past the limit
-  // and refuse_too_large answers a JSON error before closing with 1009.
+  // and refuse_and_close answers a JSON error before closing with 1009.
   ws_.read_message_max(0);
   if (ctx_.config.stream.socket_send_buffer_bytes > 0) {
     boost::system::error_code ec;
     beast::get_lowest_layer(ws_).socket().set_option(
         net::socket_base::send_buffer_size(ctx_.config.stream.socket_send_buffer_bytes), ec);
+  }
+  if (slot_) {
+    // Authenticated streams are never evicted; the slot's evict only matters should that change.
+    slot_->set_evict([weak = weak_from_this()] {
+      if (auto self = weak.lock()) self->close();
+    });
   }
   auto req = std::make_shared<beast::http::request<beast::http::string_body>>(std::move(request));
   ws_.async_accept(*req, [self = shared_from_this(), req](beast::error_code ec) { self->on_accept(ec); });
@@ -68,11 +74,11 @@ void WebsocketSession::run(beast::http::request<beast::http::string_body> reques
 void WebsocketSession::on_accept(beast::error_code ec) {
   if (ec) return fail(ec, "websocket accept");
   ws_.text(true);
-  const double rate = ctx_.hub.join(shared_from_this(), ctx_.config.stream.default_rate_hz);
+  const double rate = ctx_.hub.join(shared_from_this(), ctx_.config.stream.default_rate_hz, who_.session);
   joined_ = true;
   ++ctx_.metrics.streams_open;
   spdlog::info("stream {} opened by {} ({}) from {}", id_, who_.identity, to_string(who_.role),
-               remote_address_);
+               slot_ ? slot_->address() : std::string("?"));
   enqueue(Outgoing{false, std::make_shared<const std::string>(ctx_.api.hello(who_, rate))});
   do_read();
 }
@@ -91,9 +97,34 @@ void WebsocketSession::on_read(beast::error_code ec, std::size_t) {
     fail(ec, "websocket read");
     return finish();
   }
-  if (buffer_.size() > ctx_.config.limits.max_ws_message_bytes) return refuse_too_large();
+  try {
+    read_message();
+  } catch (const std::exception& e) {
+    // The last catch for this connection: it closes, nothing else is touched.
+    spdlog::error("stream {} of {}: {}; closing it", id_, who_.identity, printable(e.what(), 200));
+    beast::get_lowest_layer(ws_).cancel();
+    finish();
+  }
+}
+
+void WebsocketSession::read_message() {
+  if (closing_) return;
+  if (buffer_.size() > ctx_.config.limits.max_ws_message_bytes) {
+    ++ctx_.metrics.ws_messages_too_large;
+    return refuse_and_close("message_too_large",
+                            "a stream message may have at most " +
+                                std::to_string(ctx_.config.limits.max_ws_message_bytes) +
+                                " bytes; the stream is closed (1009)",
+                            websocket::close_code::too_big);
+  }
   if (!ws_.is_message_done()) return do_read();
   ++ctx_.metrics.ws_messages_received;
+  if (ws_.got_binary()) {
+    return refuse_and_close("binary_not_supported",
+                            "stream messages are JSON text; binary frames are refused and the stream is "
+                            "closed (1003)",
+                            websocket::close_code::unknown_data);
+  }
   const std::string text = beast::buffers_to_string(buffer_.data());
   buffer_.consume(buffer_.size());
   std::string reply = ctx_.api.handle_stream_message(who_, id_, this, text);
@@ -101,30 +132,22 @@ void WebsocketSession::on_read(beast::error_code ec, std::size_t) {
   do_read();
 }
 
-void WebsocketSession::refuse_too_large() {
+void WebsocketSession::refuse_and_close(const std::string& error_code, const std::string& message,
+                                        websocket::close_code code) {
   buffer_.consume(buffer_.size());
-  ++ctx_.metrics.ws_messages_too_large;
-  spdlog::info("stream {} of {}: message over {} bytes, closing (1009)", id_, who_.identity,
-               ctx_.config.limits.max_ws_message_bytes);
-  const nlohmann::json err{{"type", "error"},
-                           {"error",
-                            {{"code", "message_too_large"},
-                             {"message", "a stream message may have at most " +
-                                             std::to_string(ctx_.config.limits.max_ws_message_bytes) +
-                                             " bytes; the stream is closed (1009)"}}}};
-  Outgoing last{false, std::make_shared<const std::string>(err.dump()), true};
-  enqueue(std::move(last));
+  spdlog::info("stream {} of {}: {}, closing ({})", id_, who_.identity, error_code, static_cast<int>(code));
+  const nlohmann::json err{{"type", "error"}, {"error", {{"code", error_code}, {"message", message}}}};
+  enqueue(Outgoing{false, std::make_shared<const std::string>(dump(err)), code});
   closing_ = true;
 }
 
-// The rest of the refused message is still arriving: Beast's close reads and discards it
+// The rest of a refused message may still be arriving: Beast's close reads and discards it
 // while it waits for the peer's close frame (bounded by the handshake timeout).
-void WebsocketSession::do_close_too_large() {
-  ws_.async_close(websocket::close_reason(websocket::close_code::too_big, "message too large"),
-                  [self = shared_from_this()](beast::error_code ec) {
-                    if (ec) fail(ec, "websocket close");
-                    self->finish();
-                  });
+void WebsocketSession::do_close_after_refusal(websocket::close_code code) {
+  ws_.async_close(websocket::close_reason(code), [self = shared_from_this()](beast::error_code ec) {
+    if (ec) fail(ec, "websocket close");
+    self->finish();
+  });
 }
 
 void WebsocketSession::send_telemetry(std::shared_ptr<const std::string> samples) {
@@ -187,7 +210,7 @@ void WebsocketSession::do_write() {
     return;
   }
   writing_ = true;
-  close_after_current_ = false;
+  close_after_current_ = websocket::close_code::none;
   Outgoing& front = queue_.front();
   if (front.telemetry && dropped_ > 0) {
     current_ = "{\"type\":\"dropped\",\"count\":" + std::to_string(dropped_) + "}";
@@ -218,9 +241,9 @@ void WebsocketSession::on_write(beast::error_code ec, std::size_t bytes) {
   }
   ++ctx_.metrics.ws_messages_sent;
   ctx_.metrics.ws_bytes_sent += bytes;
-  if (close_after_current_) {
+  if (close_after_current_ != websocket::close_code::none) {
     writing_ = false;
-    return do_close_too_large();
+    return do_close_after_refusal(close_after_current_);
   }
   do_write();
 }

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "auth.hpp"
+#include "connection_registry.hpp"
 #include "server_context.hpp"
 #include "stream_hub.hpp"
 
@@ -20,9 +21,8 @@ class WebsocketSession : public StreamClient, public std::enable_shared_from_thi
  public:
   using Stream = boost::beast::websocket::stream<boost::beast::ssl_stream<boost::beast::tcp_stream>>;
   WebsocketSession(boost::beast::ssl_stream<boost::beast::tcp_stream>&& stream, ServerContext& ctx,
-                   Principal who, std::string remote_address);
+                   Principal who, std::shared_ptr<ConnectionSlot> slot);
   ~WebsocketSession() override;
-  void adopt_connection_slot(bool owns) { owns_slot_ = owns; }
   void run(boost::beast::http::request<boost::beast::http::string_body> request);
 
   void send_telemetry(std::shared_ptr<const std::string> samples) override;
@@ -33,13 +33,17 @@ class WebsocketSession : public StreamClient, public std::enable_shared_from_thi
   struct Outgoing {
     bool telemetry;
     std::shared_ptr<const std::string> text;
-    bool close_after = false;  // the last message: close with 1009 once it is written
+    // The last message: close with this code once it is written (0: not the last).
+    boost::beast::websocket::close_code close_after = boost::beast::websocket::close_code::none;
   };
   void on_accept(boost::beast::error_code ec);
   void do_read();
   void on_read(boost::beast::error_code ec, std::size_t bytes);
-  void refuse_too_large();
-  void do_close_too_large();
+  void read_message();
+  // Answers one JSON error, then closes with `code` (1009 too big, 1003 binary).
+  void refuse_and_close(const std::string& error_code, const std::string& message,
+                        boost::beast::websocket::close_code code);
+  void do_close_after_refusal(boost::beast::websocket::close_code code);
   void enqueue(Outgoing item);
   void do_write();
   void on_write(boost::beast::error_code ec, std::size_t bytes);
@@ -48,9 +52,8 @@ class WebsocketSession : public StreamClient, public std::enable_shared_from_thi
   Stream ws_;
   ServerContext& ctx_;
   Principal who_;
-  std::string remote_address_;
+  std::shared_ptr<ConnectionSlot> slot_;
   uint64_t id_;
-  bool owns_slot_ = false;
   bool joined_ = false;
   bool finished_ = false;
   boost::beast::flat_buffer buffer_;
@@ -60,7 +63,7 @@ class WebsocketSession : public StreamClient, public std::enable_shared_from_thi
   std::size_t queued_bytes_ = 0;
   bool writing_ = false;
   bool closing_ = false;  // refused a message: nothing more is queued or read
-  bool close_after_current_ = false;
+  boost::beast::websocket::close_code close_after_current_ = boost::beast::websocket::close_code::none;
   std::string current_;   // the message being written
   uint64_t seq_ = 0;      // telemetry messages written so far
   uint64_t dropped_ = 0;  // dropped since the client was last told

@@ -29,19 +29,47 @@ test('commands beyond the per-second budget get 429 and change nothing', async (
   assert.equal((await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.alice })).status, 200);
 });
 
-test('connections beyond the per-address limit are answered 429', async () => {
+// A TLS socket that has sent one authenticated keep-alive request and read its answer.
+async function authenticatedSocket() {
+  const c = tls.connect({ host: '127.0.0.1', port: s.port, ca: s.ca, servername: 'localhost' });
+  await new Promise((r, e) => { c.once('secureConnect', r); c.once('error', e); });
+  c.write(`GET /api/v1/state HTTP/1.1\r\nHost: localhost\r\nAuthorization: Bearer ${TOKENS.observer}\r\n\r\n`);
+  await new Promise((r) => { let got = ''; c.on('data', (d) => { got += d; if (/\r\n\r\n[\s\S]*\}$/.test(got)) r(); }); });
+  return c;
+}
+
+test('idle unauthenticated connections at the per-address cap make room: the oldest is evicted', async () => {
   const socks = [];
+  const closed = [];
   for (let i = 0; i < 4; i++) {
     const c = tls.connect({ host: '127.0.0.1', port: s.port, ca: s.ca, servername: 'localhost' });
     await new Promise((r) => c.once('secureConnect', r));
+    c.on('close', () => closed.push(i));
     socks.push(c);
   }
   const r = await api(s, 'GET', '/api/v1/health');
-  assert.equal(r.status, 429);
-  expectSchema('error', r.json);
-  assert.equal(r.json.error.code, 'too_many_connections');
+  assert.equal(r.status, 200, 'a new connection is served, not refused');
+  await sleep(100);
+  assert.deepEqual(closed, [0], 'the oldest idle connection was closed to make room');
+  for (const c of socks) c.destroy();
+});
+
+test('when every connection at the cap has authenticated, a new one is closed at accept, before TLS', async () => {
+  const socks = [];
+  for (let i = 0; i < 4; i++) socks.push(await authenticatedSocket());
+  const extra = tls.connect({ host: '127.0.0.1', port: s.port, ca: s.ca, servername: 'localhost' });
+  const outcome = await new Promise((r) => {
+    extra.once('secureConnect', () => r('handshaken'));
+    extra.once('error', () => r('closed'));
+    extra.once('close', () => r('closed'));
+  });
+  assert.equal(outcome, 'closed');
+  const m = await api(s, 'GET', '/metrics', { token: TOKENS.observer }).catch(() => null);
+  assert.equal(m, null, 'still full: even this request finds no room');
   for (const c of socks) c.destroy();
   await sleep(200);
+  const metrics = await api(s, 'GET', '/metrics', { token: TOKENS.observer });
+  assert.match(metrics.body, /telerobot_connections_refused_total [1-9]/);
   assert.equal((await api(s, 'GET', '/api/v1/health')).status, 200);
 });
 
@@ -63,12 +91,21 @@ test('a client that never handshakes, or trickles its request, is cut off', asyn
   assert.ok(idle < 3000);
 });
 
-test('failed logins are rate limited per address (429)', async () => {
+test('invalid tokens are rate limited per address (429); valid tokens from that address are still served', async () => {
   const codes = [];
   for (let i = 0; i < 5; i++) codes.push((await api(s, 'POST', '/api/v1/login', { body: { token: `wrong-${i}-xxxxxxxxxx` } })).status);
-  assert.deepEqual(codes.slice(0, 3), [401, 401, 401]);
+  assert.deepEqual(codes, [401, 401, 401, 429, 429]);
+  const bad = await api(s, 'GET', '/api/v1/state', { token: 'not-the-token-xxxxxxxx' });
+  assert.equal(bad.status, 429);
+  expectSchema('error', bad.json);
+  assert.equal(bad.json.error.code, 'too_many_attempts');
   const r = await api(s, 'POST', '/api/v1/login', { body: { token: TOKENS.operator } });
-  assert.equal(r.status, 429, 'even a right token is refused while the address is blocked');
-  expectSchema('error', r.json);
-  assert.equal(r.json.error.code, 'too_many_attempts');
+  assert.equal(r.status, 200, 'the right token is never locked out by the wrong ones');
+  assert.equal((await api(s, 'GET', '/api/v1/state', { token: TOKENS.observer })).status, 200);
+  const e = await api(s, 'POST', '/api/v1/estop', { token: TOKENS.operator, body: {} });
+  assert.equal(e.status, 200);
+  assert.equal(e.json.controller, 'estop');
+  assert.equal((await api(s, 'POST', '/api/v1/lock', { token: TOKENS.operator, body: {} })).status, 200);
+  assert.equal((await api(s, 'POST', '/api/v1/reset', { token: TOKENS.operator, body: {} })).status, 200);
+  assert.equal((await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.operator })).status, 200);
 });

@@ -1,5 +1,5 @@
 // The MuJoCo-simulated arm behind the servo interface: geometry, amplifier, encoder, D/A,
-// and that the real-time calls do not allocate.
+// the amplifiers' command-loss watchdog, and that the real-time calls do not allocate.
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
 
@@ -100,6 +100,15 @@ void run(SimulatedArm& arm, const RobotConfig& config, double duration_s) {
   for (long n = 0; n < periods; ++n) arm.advance(config.control_period_s);
 }
 
+// Writes `codes` every period, as the control loop does, so the command never times out.
+void drive(SimulatedArm& arm, const RobotConfig& config, const rt::DacArray& codes, double duration_s) {
+  const auto periods = std::lround(duration_s / config.control_period_s);
+  for (long n = 0; n < periods; ++n) {
+    arm.write_dac(codes);
+    arm.advance(config.control_period_s);
+  }
+}
+
 class SimulatedArmTest : public ::testing::Test {
  protected:
   RobotConfig config_ = shipped_config();
@@ -127,8 +136,7 @@ TEST_F(SimulatedArmTest, EeSiteMatchesKinematicsForwardOverRandomPoses) {
 TEST_F(SimulatedArmTest, SiteFollowsTheArmWhileItMoves) {
   const Kinematics kin(config_);
   SimulatedArm arm(config_, config_.home);
-  arm.write_dac({3000, 3000, -3000});
-  run(arm, config_, 0.2);
+  drive(arm, config_, {3000, 3000, -3000}, 0.2);
   const auto site = arm.site_position();
   EXPECT_LT((Vec3(site[0], site[1], site[2]) - kin.forward(arm.true_position())).norm(), 1e-12);
 }
@@ -190,10 +198,10 @@ TEST_F(SimulatedArmTest, ConstantCodeDrivesEachJointAtTheQuantisedVelocity) {
       arm.write_dac(codes);
       const double expected = code * config_.servo.rad_s_per_code();
       EXPECT_DOUBLE_EQ(arm.velocity_command()[j], expected);
-      run(arm, config_, 0.6);  // past the integral's slow friction transient
+      drive(arm, config_, codes, 0.6);  // past the integral's slow friction transient
       rt::CountArray before{};
       arm.read_counts(before);
-      run(arm, config_, 0.1);
+      drive(arm, config_, codes, 0.1);
       rt::CountArray after{};
       arm.read_counts(after);
       // The shoulder's gravity torque changes as it moves, a ramp the PI loop follows with a
@@ -228,13 +236,11 @@ TEST_F(SimulatedArmTest, ZeroCommandHoldsPoseUnderGravity) {
 
 TEST_F(SimulatedArmTest, ZeroCommandAfterAMoveHoldsTheNewPose) {
   SimulatedArm arm(config_, config_.home);
-  arm.write_dac({4000, -6000, 5000});
-  run(arm, config_, 0.3);
-  arm.write_dac({0, 0, 0});
+  drive(arm, config_, {4000, -6000, 5000}, 0.3);
   // Coulomb friction near standstill makes the last approach to the new equilibrium creep.
-  run(arm, config_, 3.0);
+  drive(arm, config_, {0, 0, 0}, 3.0);
   const JointArray settled = arm.true_position();
-  run(arm, config_, 2.0);
+  drive(arm, config_, {0, 0, 0}, 2.0);
   for (std::size_t i = 0; i < kJoints; ++i) {
     EXPECT_LT(std::abs(arm.true_position()[i] - settled[i]), config_.servo.rad_per_count()) << "joint " << i;
   }
@@ -243,9 +249,9 @@ TEST_F(SimulatedArmTest, ZeroCommandAfterAMoveHoldsTheNewPose) {
 TEST_F(SimulatedArmTest, TorqueNeverExceedsTheLimitOnAFullScaleStep) {
   for (const int32_t code : {32767, -32768}) {
     SimulatedArm arm(config_, JointArray{0.0, 0.8, -1.4});
-    arm.write_dac({code, code, code});
     JointArray peak{};
     for (int n = 0; n < 1600; ++n) {  // 0.4 s, checked after every substep
+      arm.write_dac({code, code, code});
       arm.advance(substep_s(config_));
       for (std::size_t i = 0; i < kJoints; ++i) {
         const double tau = std::abs(arm.applied_torque()[i]);
@@ -278,6 +284,7 @@ StepResponse velocity_step(const RobotConfig& config, std::size_t j, int32_t cod
   double t10 = -1.0;
   double t90 = -1.0;
   for (int n = 1; n <= 2000; ++n) {
+    arm.write_dac(codes);
     arm.advance(dt);
     const double t = n * dt;
     const double ratio = arm.true_velocity()[j] / command;
@@ -343,9 +350,9 @@ TEST_F(SimulatedArmTest, DacCodesAreClampedToTheConverterRange) {
 TEST_F(SimulatedArmTest, OnePeriodRunsTheConfiguredSubsteps) {
   SimulatedArm whole(config_, config_.home);
   SimulatedArm split(config_, config_.home);
-  whole.write_dac({5000, 5000, 5000});
-  split.write_dac({5000, 5000, 5000});
   for (int n = 0; n < 50; ++n) {
+    whole.write_dac({5000, 5000, 5000});
+    split.write_dac({5000, 5000, 5000});
     whole.advance(config_.control_period_s);
     for (int s = 0; s < config_.dynamics.physics_substeps; ++s) split.advance(substep_s(config_));
   }
@@ -371,9 +378,78 @@ TEST_F(SimulatedArmTest, ReadWriteAndAdvanceDoNotAllocate) {
     servo.advance(config_.control_period_s);
   }
   EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_EQ(arm.command_timeouts(), 0u);  // a write every period never times out
   // The counters do see MuJoCo's allocations: building an arm goes through them.
   { SimulatedArm other(config_, config_.home); }
   EXPECT_GT(g_allocations.load(), before);
+}
+
+// The controller stops writing (it died or wedged): the amplifiers act on the last command
+// for servo.command_timeout_periods, then on zero, and the arm brakes to rest and holds.
+TEST_F(SimulatedArmTest, CommandNotRefreshedForMoreThanTheTimeoutCountsAsZeroAndTheArmStops) {
+  const int timeout = config_.servo.command_timeout_periods;
+  ASSERT_EQ(timeout, 20);  // the shipped robot.json
+  const double period_s = config_.control_period_s;
+  SimulatedArm arm(config_, config_.home);
+  const rt::DacArray codes{3000, -3000, 3000};
+  drive(arm, config_, codes, 0.3);
+  for (std::size_t i = 0; i < kJoints; ++i) ASSERT_GT(std::abs(arm.true_velocity()[i]), 0.1) << "joint " << i;
+  arm.write_dac(codes);  // the last command
+  const JointArray command = arm.velocity_command();
+  for (int n = 1; n <= timeout; ++n) {
+    arm.advance(period_s);
+    ASSERT_EQ(arm.velocity_command(), command) << "period " << n;
+  }
+  EXPECT_FALSE(arm.command_lost());
+  EXPECT_EQ(arm.command_timeouts(), 0u);
+  arm.advance(period_s);
+  EXPECT_EQ(arm.velocity_command(), JointArray{});
+  EXPECT_TRUE(arm.command_lost());
+  EXPECT_EQ(arm.command_timeouts(), 1u);
+  const JointArray lost_at = arm.true_position();
+
+  run(arm, config_, 0.1);  // the velocity loop's time constant is ~7 ms
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    EXPECT_LT(std::abs(arm.true_velocity()[i]), 1e-3) << "joint " << i;
+    EXPECT_LT(std::abs(arm.true_position()[i] - lost_at[i]), 0.005) << "joint " << i << " coasted";
+  }
+  run(arm, config_, 3.0);  // Coulomb friction makes the last approach creep
+  const JointArray settled = arm.true_position();
+  run(arm, config_, 2.0);
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    EXPECT_LT(std::abs(arm.true_position()[i] - settled[i]), config_.servo.rad_per_count()) << "joint " << i;
+  }
+  EXPECT_EQ(arm.command_timeouts(), 1u);
+}
+
+TEST_F(SimulatedArmTest, FreshCommandAfterATimeoutResumesMotion) {
+  SimulatedArm arm(config_, config_.home);
+  run(arm, config_, 0.1);
+  EXPECT_TRUE(arm.command_lost());  // never commanded: zero, but no timeout of a live stream
+  EXPECT_EQ(arm.command_timeouts(), 0u);
+  const rt::DacArray codes{3000, 3000, -3000};
+  arm.write_dac(codes);
+  run(arm, config_, 0.5);
+  ASSERT_EQ(arm.command_timeouts(), 1u);
+  drive(arm, config_, codes, 0.6);
+  EXPECT_FALSE(arm.command_lost());
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    const double expected = codes[i] * config_.servo.rad_s_per_code();
+    EXPECT_DOUBLE_EQ(arm.velocity_command()[i], expected);
+    EXPECT_NEAR(arm.true_velocity()[i] / expected, 1.0, 0.01) << "joint " << i;
+  }
+  EXPECT_EQ(arm.command_timeouts(), 1u);
+}
+
+TEST_F(SimulatedArmTest, CommandTimeoutCountsSubstepsOfAPeriodExactly) {
+  RobotConfig config = config_;
+  config.servo.command_timeout_periods = 3;
+  SimulatedArm arm(config, config.home);
+  arm.write_dac({2000, 2000, 2000});
+  for (int n = 0; n < 3 * config.dynamics.physics_substeps; ++n) arm.advance(substep_s(config));
+  EXPECT_FALSE(arm.command_lost());
+  arm.advance(substep_s(config));
+  EXPECT_TRUE(arm.command_lost());
 }
 
 TEST_F(SimulatedArmTest, PoseOutsideTheRangesIsRejected) {

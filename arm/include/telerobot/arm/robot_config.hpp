@@ -49,6 +49,9 @@ struct ServoConfig {
   // Acceleration feed-forward: the velocity command leads by this time times the reference
   // acceleration, to make up for the amplifier's velocity lag.
   JointArray acceleration_feedforward_s{};
+  // The amplifiers' command-loss watchdog: a D/A command not refreshed for more than this
+  // many control periods counts as zero, so the arm comes to rest when the controller dies.
+  int command_timeout_periods = 20;
 
   // Largest D/A code, 2^(dac_bits-1) - 1. The amplifier clamps codes to +-this, so the
   // velocity command is symmetric. @note real-time safe.

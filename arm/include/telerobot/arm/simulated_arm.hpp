@@ -4,6 +4,10 @@
 // velocity command (quantised), the amplifier's PI velocity loop produces a torque that is
 // clamped to its limit, and MuJoCo integrates it against link inertia, gravity and
 // friction. Positions come back as quantised encoder counts.
+// Like a real drive with a command-loss watchdog, an amplifier whose command is not
+// refreshed by write_dac() for more than servo.command_timeout_periods acts on a zero
+// command: the arm decelerates to rest and holds, should the controller die or wedge.
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -27,8 +31,18 @@ class SimulatedArm final : public rt::ServoInterface {
   SimulatedArm& operator=(const SimulatedArm&) = delete;
 
   void read_counts(rt::CountArray& counts) noexcept override;
+  // A fresh command: also restarts the command-loss watchdog. @note real-time safe.
   void write_dac(const rt::DacArray& codes) noexcept override;
+  // Counts the periods since the last write_dac() (in physics substeps, so a fraction of a
+  // period counts exactly) and zeroes the command once they exceed the timeout.
+  // @note real-time safe.
   void advance(double period_s) noexcept override;
+
+  // Whether the amplifiers act on a zero command because none came in time (also true
+  // before the first write_dac() and after set_position()). @note real-time safe.
+  bool command_lost() const noexcept { return command_lost_; }
+  // Times the watchdog zeroed a live command stream. @note real-time safe.
+  uint64_t command_timeouts() const noexcept { return command_timeouts_; }
 
   // Ground truth for tests (not available on real hardware).
   JointArray true_position() const noexcept;
@@ -51,6 +65,11 @@ class SimulatedArm final : public rt::ServoInterface {
   JointArray velocity_command_{};  // rad/s after D/A quantisation
   JointArray amp_integral_{};      // amplifier integral state (rad)
   JointArray torque_{};
+  // Command-loss watchdog, in physics substeps.
+  long command_timeout_substeps_ = 0;
+  long substeps_since_command_ = 0;
+  bool command_lost_ = true;
+  uint64_t command_timeouts_ = 0;
 };
 
 }  // namespace telerobot::arm

@@ -2,6 +2,7 @@
 // The local controller as its users see it: the server's adapters call only this.
 // All methods are thread safe and called from non-real-time threads. Errors are
 // telerobot::Error with the API's code; a call that throws changes nothing.
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -19,23 +20,39 @@ class ControllerApi {
  public:
   virtual ~ControllerApi() = default;
 
+  // Called under the controller's own lock right before a command takes effect, so that a
+  // check (the operator lock) and the command are one atomic step. Throws to refuse.
+  using Gate = std::function<void()>;
+
   virtual const arm::RobotConfig& robot() const = 0;
+  // What one request may ask of the robot (the parsers check every number against it).
+  virtual const planner::RequestBounds& bounds() const = 0;
   virtual StateSnapshot state() const = 0;
 
   // Plans without moving (from where the arm is now). Throws Error invalid/unprocessable.
+  // Slow (milliseconds to seconds): never call it from a thread that must stay responsive.
   virtual PlanResult plan(const planner::MotionRequest& request) const = 0;
-  // Plans and executes. Throws conflict while a motion runs or in estop/fault.
-  virtual MotionInfo start_motion(const planner::MotionRequest& request) = 0;
+  // Plans and executes. Throws conflict while a motion runs or in estop/fault. `gate` runs
+  // after planning, atomically with the start.
+  virtual MotionInfo start_motion(const planner::MotionRequest& request, const Gate& gate = {}) = 0;
   // A live increment (low-level supervisory control from a client).
-  virtual IncrementAck submit_increment(const Increment& increment) = 0;
+  virtual IncrementAck submit_increment(const Increment& increment, const Gate& gate = {}) = 0;
   // Live increments: decelerate to rest within limits, never past the last one received,
   // and drop the queue; `reason` goes into the `watchdog` event. High-level motions go on
   // unless the controller was configured to stop them too.
   virtual void halt_live(const std::string& reason) = 0;
 
-  virtual void stop() = 0;   // controlled stop, then hold
-  virtual void estop() = 0;  // zero velocity commands within one period
-  virtual void reset() = 0;  // leave estop/fault; throws conflict otherwise? no: no-op when not in estop
+  virtual void stop() = 0;  // controlled stop, then hold
+  // Zero velocity commands from the loop's next period. Raises the loop's estop line first
+  // and takes no lock: callable at any time from any thread, never blocks.
+  virtual void estop() noexcept = 0;
+  virtual void reset() = 0;  // leave estop/fault; no-op otherwise
+  // The loop's own cycle counter (lock free).
+  virtual uint64_t loop_cycle() const noexcept = 0;
+  // Calls `done` once the loop has taken every command and estop issued before this call,
+  // or after `timeout_s`. `done` runs on the controller's non-real-time thread without any
+  // lock held and must not block. Never throws; at shutdown pending calls run at once.
+  virtual void when_taken(std::function<void()> done, double timeout_s = 0.1) = 0;
 
   virtual std::vector<MotionInfo> motions() const = 0;
   virtual std::optional<MotionInfo> motion(const std::string& id) const = 0;

@@ -10,16 +10,20 @@ namespace telerobot::control {
 
 using nlohmann::json;
 
-// A motion request body. Checks types, finiteness, ranges (velocity > 0, allowance > 0,
-// increments > 0, acceleration limits > 0 and not above the robot's own); reachability is
-// the planner's job (422).
-planner::MotionRequest motion_request_from_json(const json& body, const arm::RobotConfig& robot);
+// A motion request body. Checks types, finiteness and every number against `bounds`
+// (velocity, allowance, increment, acceleration limits not above the robot's own nor below
+// a fraction of them, waypoint count, path length) and refuses a path that would take
+// longer than bounds.max_duration_s even at the assigned speed (422 "motion_too_long").
+// Reachability is the planner's job (422). Messages quote client bytes only printable().
+planner::MotionRequest motion_request_from_json(const json& body, const arm::RobotConfig& robot,
+                                                const planner::RequestBounds& bounds = {});
 json to_json(const planner::MotionRequest& request);
 
-// {"seq", "position", "velocity"[, "policy"]}
-Increment increment_from_json(const json& body);
+// {"seq", "position", "velocity"[, "policy"]}, velocity within `bounds`.
+Increment increment_from_json(const json& body, const planner::RequestBounds& bounds = {});
 
 json robot_to_json(const arm::RobotConfig& robot);
+json to_json(const planner::RequestBounds& bounds);
 json to_json(const MotionSummary& summary);
 json to_json(const MotionInfo& info);                // {"id","mode","status","message",...,"summary"?}
 MotionInfo motion_info_from_json(const json& body);  // what to_json(MotionInfo) wrote

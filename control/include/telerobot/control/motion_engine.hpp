@@ -4,8 +4,10 @@
 // records, the summaries and the telemetry, and tracks every motion to its end.
 // Single-threaded: the owner serialises all calls (the wall-clock Controller with a mutex,
 // lockstep runs by construction). pump() is the only place data crosses the boundary.
+#include <chrono>
 #include <deque>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -26,6 +28,9 @@ namespace telerobot::control {
 struct EngineOptions {
   std::filesystem::path records_dir = "data/records";
   std::size_t record_retention = 200;
+  uint64_t record_retention_bytes = 2ull << 30;  // records kept, newest first, up to this size
+  std::size_t max_queued_increments = 256;       // live increments waiting; more: 429 queue_full
+  planner::RequestBounds bounds;                 // what one request may ask
   bool watchdog_stops_high_level = false;
   double operator_rtt_s = 0.0;           // round trip of the built-in low-level operator
   std::size_t live_horizon_cycles = 60;  // live samples committed ahead of the loop
@@ -37,6 +42,7 @@ struct EngineOptions {
 struct PumpOutput {
   std::vector<TelemetrySample> telemetry;
   std::vector<Event> events;
+  std::vector<std::function<void()>> taken;  // when_taken() callbacks now due
 };
 
 class MotionEngine {
@@ -46,6 +52,7 @@ class MotionEngine {
   ~MotionEngine();
 
   const arm::Kinematics& kinematics() const noexcept { return kinematics_; }
+  const planner::RequestBounds& bounds() const noexcept { return options_.bounds; }
   // Where a new motion starts: the loop's hold setpoint.
   JointArray hold_position() const noexcept { return last_.q_ref; }
 
@@ -56,12 +63,17 @@ class MotionEngine {
   IncrementAck submit_increment(const Increment& increment);
   void halt_live(const std::string& reason);
   void stop(const std::string& reason = "stop requested");
+  // Raises the estop line; pump() notices a line raised by anyone (the Controller raises it
+  // without the engine's lock).
   void estop();
-  // The estop line was raised by someone else (the Controller does it without the lock).
-  void note_estop();
   void reset();
-  // Brings everything to an end (shutdown): stops motions and closes their records.
-  void finish_all(const std::string& reason);
+  // `done` goes into PumpOutput::taken once the loop has taken every command and estop
+  // issued so far, or at `deadline`. At most kMaxWaiters wait; more are due at once.
+  void when_taken(std::function<void()> done, std::chrono::steady_clock::time_point deadline);
+  static constexpr std::size_t kMaxWaiters = 1024;
+  // Brings everything to an end (shutdown): stops motions, closes their records, releases
+  // every when_taken() waiter into `out`.
+  void finish_all(const std::string& reason, PumpOutput& out);
 
   void pump(PumpOutput& out);
 
@@ -85,6 +97,8 @@ class MotionEngine {
   void accept_increment(Active& motion, const Increment& increment);
   ControllerState controller_state(const rt::Measurement& m) const noexcept;
   void push_command(const rt::Command& command);
+  void note_estop();
+  void release_waiters(PumpOutput& out, bool all);
 
   arm::RobotConfig robot_;
   arm::Kinematics kinematics_;
@@ -101,6 +115,14 @@ class MotionEngine {
   bool stop_pending_ = false;
   uint32_t commands_pushed_ = 0;  // compared with Measurement::commands
   uint32_t stop_command_ = 0;     // commands_pushed_ once the last stop was pushed
+  uint32_t estops_noted_ = 0;     // the estop line's count when pump() last looked
+  struct Waiter {
+    uint32_t commands, estops;
+    std::chrono::steady_clock::time_point deadline;
+    std::function<void()> done;
+  };
+  std::vector<Waiter> waiters_;
+  std::vector<std::function<void()>> pending_taken_;  // due at the next pump
 };
 
 }  // namespace telerobot::control

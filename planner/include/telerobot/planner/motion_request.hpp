@@ -24,6 +24,23 @@ struct MotionRequest {
   Policy policy = Policy::move_and_wait;               // low mode
 };
 
+// What one request may ask of the robot. Every number a client sends is checked against
+// these before anything is planned, so that no request can make the planner run for long or
+// allocate without bound (a motion at 1 µm/s would need days of samples).
+struct RequestBounds {
+  double min_velocity_m_s = 0.001;  // assigned end-effector speed
+  double max_velocity_m_s = 0.5;
+  double min_increment_m = 0.0005;  // low mode
+  double max_increment_m = 0.1;
+  double min_allowance_m = 0.0001;  // high mode corner allowance
+  double max_allowance_m = 0.05;
+  // A requested joint acceleration limit may tighten the robot's own down to this fraction.
+  double min_acceleration_fraction = 0.05;
+  std::size_t max_waypoints = 1000;
+  double max_path_length_m = 50.0;  // through all waypoints
+  double max_duration_s = 600.0;    // planned, approach excluded
+};
+
 const char* to_string(Mode mode) noexcept;
 const char* to_string(Policy policy) noexcept;
 

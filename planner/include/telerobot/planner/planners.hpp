@@ -17,7 +17,10 @@ JointLimits request_limits(const arm::RobotConfig& config, const MotionRequest& 
 // rounded corners, sampled at the control period. Every sample is checked against the
 // joint limits. Throws Error: invalid (fewer than two waypoints, repeated waypoints),
 // unprocessable "unreachable_waypoint" / "limits_violated" naming the waypoint or leg.
-Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionRequest& request);
+// Refuses (unprocessable "motion_too_long") a motion that would take longer than
+// `max_duration_s`, before any sample is made.
+Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionRequest& request,
+                           double max_duration_s = 1e9);
 
 // A joint-space move from rest to rest at `fraction` of the joint limits, every joint
 // arriving together (used for the approach to the first waypoint).

@@ -64,6 +64,7 @@ struct Measurement {
   int32_t compute_ns = 0;       // 0 in lockstep
   uint32_t skipped_periods = 0;
   uint32_t commands = 0;  // commands taken from FIFO_CMD so far: tells the producer what took effect
+  uint32_t estops = 0;    // estop requests seen on the estop line so far (same purpose)
 };
 
 static_assert(std::is_trivially_copyable_v<Command>);

@@ -1,0 +1,158 @@
+// The routes that move the arm or plan: plans, motions, increments, stop, reset, estop.
+#include <spdlog/spdlog.h>
+
+#include <fstream>
+
+#include "api.hpp"
+#include "api_call.hpp"
+#include "json_body.hpp"
+#include "live_watchdog.hpp"
+#include "telerobot/control/json_io.hpp"
+
+namespace telerobot::server {
+
+using nlohmann::json;
+
+namespace {
+
+bool valid_motion_id(std::string_view id) {
+  if (id.empty() || id.size() > 64) return false;
+  for (char c : id)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) return false;
+  return true;
+}
+
+// Bytes of `file` up to and including its last newline: the complete rows of a record that
+// is still being written. Reads at most the last 64 KiB.
+uint64_t complete_rows_bytes(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary | std::ios::ate);
+  if (!in) return 0;
+  const auto size = static_cast<uint64_t>(in.tellg());
+  constexpr uint64_t kWindow = 64 * 1024;
+  const uint64_t from = size > kWindow ? size - kWindow : 0;
+  std::string tail(size - from, '\0');
+  in.seekg(static_cast<std::streamoff>(from));
+  in.read(tail.data(), static_cast<std::streamsize>(tail.size()));
+  const auto nl = tail.rfind('\n');
+  return nl == std::string::npos ? 0 : from + nl + 1;
+}
+
+}  // namespace
+
+std::optional<ApiResponse> Api::motions_route(const CallPtr& call, std::string_view rest) {
+  const ApiRequest& req = call->req;
+  const std::string& m = req.method;
+  if (rest.empty()) {
+    if (m == "GET") {
+      authenticate(*call, false);
+      json list = json::array();
+      for (const auto& info : controller_.motions()) list.push_back(control::to_json(info));
+      return json_response(200, {{"motions", list}});
+    }
+    if (m != "POST") method_not_allowed("GET, POST");
+    const Principal who = authenticate(*call, true);
+    command_gate(who, false);
+    auto request =
+        control::motion_request_from_json(body_json(req, false), controller_.robot(), controller_.bounds());
+    lock_.require(who.identity);  // early, for a quick answer; checked again at the start
+    offload(call, [this, who, request = std::move(request)] {
+      // Planning takes a while: the lock may have moved meanwhile. The gate checks it again
+      // under the controller's lock, atomically with the start.
+      const auto info = controller_.start_motion(request, [&] { lock_.require(who.identity); });
+      auto r = json_response(201, control::to_json(info));
+      r.headers.emplace_back("Location", "/api/v1/motions/" + info.id);
+      return r;
+    });
+    return std::nullopt;
+  }
+  rest.remove_prefix(1);  // '/'
+  const auto slash = rest.find('/');
+  const std::string id(rest.substr(0, slash));
+  const std::string_view tail = slash == std::string_view::npos ? std::string_view() : rest.substr(slash);
+  if (!valid_motion_id(id) || (!tail.empty() && tail != "/record.csv"))
+    throw Error(ErrorKind::not_found, "not_found", "no such route");
+  if (m != "GET") method_not_allowed("GET");
+  authenticate(*call, false);
+  const auto info = controller_.motion(id);
+  if (!info) throw Error(ErrorKind::not_found, "motion_not_found", "no motion with id " + id);
+  if (tail.empty()) return json_response(200, control::to_json(*info));
+  return record_csv(id, *info);
+}
+
+ApiResponse Api::record_csv(const std::string& id, const control::MotionInfo& info) {
+  const auto record = controller_.record_path(id);
+  std::error_code ec;
+  if (!record || !std::filesystem::is_regular_file(*record, ec))
+    throw Error(ErrorKind::not_found, "record_not_found",
+                "motion " + id + " has no record (retention may have removed it)");
+  ApiResponse r;
+  r.content_type = "text/csv; charset=utf-8";
+  r.file = *record;  // streamed from the file in chunks, never read whole into memory
+  if (info.status == control::MotionStatus::running || info.status == control::MotionStatus::queued) {
+    // Still being written: the complete rows written so far.
+    r.file_bytes = complete_rows_bytes(*record);
+    r.headers.emplace_back("X-Record-Complete", "false");
+  } else {
+    r.headers.emplace_back("X-Record-Complete", "true");
+  }
+  r.headers.emplace_back("Cache-Control", "no-store");
+  return r;
+}
+
+std::optional<ApiResponse> Api::commands_route(const CallPtr& call, std::string_view path) {
+  const ApiRequest& req = call->req;
+  if (req.method != "POST") method_not_allowed("POST");
+  if (path == "/api/v1/estop") {
+    // Anyone who may operate may always stop the robot: no lock, no rate limit, body
+    // ignored. The loop's estop line goes up before anything else is done.
+    const Principal who = authenticate(*call, true);
+    controller_.estop();
+    const uint64_t cycle = controller_.loop_cycle();
+    spdlog::warn("estop by {}", who.identity);
+    // Answer with the state that shows it, once the loop has taken it (next cycle).
+    reply_when_taken(call, [this, cycle] {
+      json j = state_json();
+      j["requested_at_cycle"] = cycle;
+      return json_response(200, j);
+    });
+    return std::nullopt;
+  }
+  const Principal who = authenticate(*call, true);
+  if (path == "/api/v1/plans") {
+    command_gate(who, false);
+    auto request =
+        control::motion_request_from_json(body_json(req, false), controller_.robot(), controller_.bounds());
+    offload(call, [this, request = std::move(request)] {
+      return json_response(200, control::to_json(controller_.plan(request)));
+    });
+    return std::nullopt;
+  }
+  if (path == "/api/v1/increments") {
+    if (!increments_.allow(who.identity))
+      throw HttpError{429, "rate_limited", "too many increments per second"};
+    const auto inc = control::increment_from_json(body_json(req, false), controller_.bounds());
+    const auto ack = controller_.submit_increment(inc, [&] {
+      lock_.require(who.identity);
+      watchdog_.note_activity(0);
+    });
+    return json_response(202, {{"seq", ack.seq}, {"queued", ack.queued}});
+  }
+  if (path == "/api/v1/heartbeat") {
+    lock_.require(who.identity);
+    watchdog_.note_activity(0);
+    return json_response(200, {{"status", "ok"}});
+  }
+  // stop, reset
+  command_gate(who, true);
+  body_json(req, true);
+  if (path == "/api/v1/stop") {
+    controller_.stop();
+    return json_response(200, state_json());
+  }
+  controller_.reset();
+  // The loop leaves estop at its next cycle; answer with the state that shows it.
+  reply_when_taken(call, [this] { return json_response(200, state_json()); });
+  return std::nullopt;
+}
+
+}  // namespace telerobot::server
