@@ -33,6 +33,18 @@ void common_headers(http::response<Body>& res, const ApiResponse& r) {
   for (const auto& [k, v] : r.headers) res.insert(k, v);
 }
 
+// What Beast's accept would refuse with a plain-text 400: refused here as the contract's JSON.
+bool valid_upgrade(const http::request<http::string_body>& req) {
+  const std::string_view key = req[http::field::sec_websocket_key];
+  if (req.method() != http::verb::get || req.version() != 11 ||
+      req[http::field::sec_websocket_version] != "13")
+    return false;
+  if (key.size() != 24 || !key.ends_with("==")) return false;  // base64 of 16 bytes
+  for (char c : key.substr(0, 22))
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '/')) return false;
+  return true;
+}
+
 ApiRequest to_api_request(const http::request<http::string_body>& req, const std::string& remote) {
   ApiRequest a;
   a.method = std::string(req.method_string());
@@ -146,6 +158,10 @@ void HttpSession::upgrade() {
   if (auto q = target.find('?'); q != std::string_view::npos) target = target.substr(0, q);
   if (target != "/api/v1/stream")
     return send_error_and_close(404, "not_found", "WebSocket upgrades are served at /api/v1/stream only");
+  if (!valid_upgrade(req))
+    return send_error_and_close(400, "bad_upgrade",
+                                "a WebSocket upgrade needs GET, HTTP/1.1, Sec-WebSocket-Version: 13 and a "
+                                "Sec-WebSocket-Key");
   auto verdict = ctx_.api.authorize_stream(to_api_request(req, slot_->address()));
   if (auto* err = std::get_if<ApiResponse>(&verdict)) return send(std::move(*err), false);
   slot_->mark_authenticated();

@@ -16,6 +16,7 @@
 #include "metrics.hpp"
 #include "server_context.hpp"
 #include "stream_hub.hpp"
+#include "supervision.hpp"
 #include "telerobot/control/controller.hpp"
 #include "telerobot/control/json_io.hpp"
 #include "tls.hpp"
@@ -26,6 +27,15 @@ using namespace telerobot;
 using namespace telerobot::server;
 
 namespace {
+
+// io_context with a way to destroy its pending handlers while everything they reference
+// (the connections' context, the hub, the registry) still exists; its destructor would do
+// it only after those are gone.
+class IoContext : public net::io_context {
+ public:
+  using net::io_context::io_context;
+  void drop_pending() { shutdown(); }
+};
 
 struct Flags {
   std::string config = "config/telerobot.json";
@@ -81,7 +91,7 @@ int run(const Flags& flags) {
   }
   auto tls = make_server_tls_context(cert, key);
 
-  net::io_context ioc(config.io_threads);
+  IoContext ioc(config.io_threads);
   Metrics metrics;
   StreamHub hub(ioc.get_executor(), control_rate_hz, config.stream.flush_interval_s, metrics,
                 config.stream.min_rate_hz);
@@ -102,6 +112,15 @@ int run(const Flags& flags) {
   control::Controller controller(options);
   controller.set_telemetry_sink([&hub](std::span<const control::TelemetrySample> s) { hub.on_samples(s); });
   controller.set_event_sink([&hub](const control::Event& e) { hub.broadcast(control::to_json(e).dump()); });
+  // systemd's watchdog is fed only while both the real-time loop and the non-real-time pump
+  // make progress (each check is evaluated every time, so both keep their baselines).
+  SystemdNotifier systemd(
+      [loop = ProgressCheck([&controller] { return controller.loop_cycle(); }),
+       pump = ProgressCheck([&controller] { return controller.pump_rounds(); })]() mutable {
+        const bool loop_ok = loop();
+        const bool pump_ok = pump();
+        return loop_ok && pump_ok;
+      });
   LiveWatchdog watchdog(ioc.get_executor(), controller, hub, metrics, config.watchdog_timeout_s);
   watchdog.set_controller_emits_event(true);  // halt_live() announces `watchdog` itself
   Worker planner(config.limits.planner_threads, config.limits.max_queued_jobs);
@@ -139,6 +158,8 @@ int run(const Flags& flags) {
     std::cout << "console: " << base << "/ (log in with your operator token)" << std::endl;
   if (local_ca) std::cout << "ca: " << local_ca->ca_cert.string() << std::endl;
   std::fflush(stdout);
+  systemd.ready("listening on " + base);
+  systemd.start();
 
   // SIGINT/SIGTERM: bring the arm to rest (records are finished by the controller), then
   // close the streams and stop the network.
@@ -148,6 +169,7 @@ int run(const Flags& flags) {
   signals.async_wait([&](boost::system::error_code ec, int sig) {
     if (ec) return;
     spdlog::info("signal {}: shutting down", sig);
+    systemd.stopping("signal " + std::to_string(sig) + ": bringing the arm to rest");
     ctx.shutting_down = true;
     listener->stop();
     watchdog.stop();
@@ -182,6 +204,7 @@ int run(const Flags& flags) {
   for (auto& t : threads) t.join();
   if (stopper.joinable()) stopper.join();
   controller.shutdown();
+  ioc.drop_pending();
   spdlog::info("stopped");
   return 0;
 }

@@ -4,6 +4,7 @@ import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 import https from 'node:https';
+import { connect as tlsConnect } from 'node:tls';
 import { once } from 'node:events';
 import WebSocket from 'ws';
 import { fileURLToPath } from 'node:url';
@@ -153,3 +154,52 @@ export function openStream(server, { token, cookie, origin, rate } = {}) {
 export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 export const PAPER_PATH = [[0.227, 0.034, 0.360], [0.318, 0.067, 0.255], [0.280, -0.100, 0.300], [0.227, 0.034, 0.360]];
+
+// Sends `bytes` (a Buffer or string, any bytes) over a fresh TLS connection and resolves
+// with what the server wrote back: its first complete response, or whatever came before it
+// closed or `timeoutMs` passed.
+export function rawTls(server, bytes, { timeoutMs = 3000 } = {}) {
+  return new Promise((resolve) => {
+    const chunks = [];
+    const c = tlsConnect({ host: '127.0.0.1', port: server.port, ca: server.ca, servername: 'localhost' });
+    const done = () => { clearTimeout(timer); c.destroy(); resolve(Buffer.concat(chunks)); };
+    const timer = setTimeout(done, timeoutMs);
+    c.once('secureConnect', () => c.write(Buffer.from(bytes)));
+    c.on('data', (d) => {
+      chunks.push(d);
+      const got = Buffer.concat(chunks);
+      const end = got.indexOf('\r\n\r\n');
+      const length = got.subarray(0, Math.max(0, end)).toString('latin1').match(/^content-length: *(\d+)/im);
+      if (end >= 0 && length && got.length >= end + 4 + Number(length[1])) done();
+    });
+    c.once('close', done);
+    c.once('error', done);
+  });
+}
+
+// Status and JSON body of the first HTTP response in `raw` (a Buffer from rawTls).
+export function parseRawResponse(raw) {
+  const text = raw.toString('latin1');
+  const m = text.match(/^HTTP\/1\.1 (\d{3})/);
+  const at = text.indexOf('\r\n\r\n');
+  let json;
+  if (at >= 0) { try { json = JSON.parse(raw.subarray(at + 4).toString('utf8')); } catch { json = undefined; } }
+  return { status: m ? Number(m[1]) : null, json, raw };
+}
+
+// Peak and current resident memory of a process, bytes (Linux /proc).
+export function memoryOf(pid) {
+  const status = fs.readFileSync(`/proc/${pid}/status`, 'utf8');
+  const kb = (k) => Number(status.match(new RegExp(`^${k}:\\s+(\\d+) kB`, 'm'))[1]) * 1024;
+  return { peak: kb('VmHWM'), rss: kb('VmRSS') };
+}
+
+// A reachable high-level request of `n` waypoints near the paper's workspace (seeded): with
+// 1000 waypoints it takes the planner about a second.
+export function heavyRequest(n = 1000, seed = 1, velocity = 0.2) {
+  let x = seed;
+  const rnd = () => { x = (x * 1103515245 + 12345) % 2147483648; return x / 2147483648; };
+  const waypoints = [];
+  for (let i = 0; i < n; i++) waypoints.push([0.3 + (rnd() - 0.5) * 0.06, (rnd() - 0.5) * 0.06, 0.3 + (rnd() - 0.5) * 0.06]);
+  return { mode: 'high', waypoints, velocity, allowance: 0.002 };
+}

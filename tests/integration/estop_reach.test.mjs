@@ -1,0 +1,100 @@
+// A valid operator can always stop the arm (issue 7): E-STOP is answered 200 within 250 ms
+// after failed logins from the operator's own address (made by a foreign page), with 150 idle
+// connections from it, while three heavy plans are being computed, and over the stream.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import net from 'node:net';
+import { once } from 'node:events';
+import { startServer, api, openStream, heavyRequest, TOKENS, sleep } from './lib/server.mjs';
+
+let s;
+before(async () => { s = await startServer(); });
+after(async () => { assert.equal(await s.stop(), 0); });
+
+async function timedEstop() {
+  const t0 = process.hrtime.bigint();
+  const r = await api(s, 'POST', '/api/v1/estop', { token: TOKENS.operator, body: {} });
+  return { r, ms: Number(process.hrtime.bigint() - t0) / 1e6 };
+}
+
+async function reset() {
+  assert.equal((await api(s, 'POST', '/api/v1/lock', { token: TOKENS.operator, body: { lease_s: 60 } })).status, 200);
+  const r = await api(s, 'POST', '/api/v1/reset', { token: TOKENS.operator, body: {} });
+  assert.equal(r.status, 200, r.body);
+  assert.notEqual(r.json.controller, 'estop');
+}
+
+test('E-STOP within 250 ms after failed logins, with 150 idle connections, during three heavy plans, and over the stream', async () => {
+  // The console's stream, open before the attack (as an operator's would be).
+  const op = openStream(s, { token: TOKENS.operator });
+  await op.opened;
+
+  // Eleven failed logins from the operator's address, sent with a foreign Origin.
+  const failed = [];
+  for (let i = 0; i < 11; i++) {
+    failed.push((await api(s, 'POST', '/api/v1/login', { body: { token: `guess-${i}-xxxxxxxxxxxx` }, headers: { origin: 'https://evil.example' } })).status);
+  }
+  assert.ok(failed.slice(-1)[0] === 429, `the guesser is limited: ${failed}`);
+
+  // 150 idle TCP connections from the same address: no TLS, no request.
+  const idle = [];
+  for (let i = 0; i < 150; i++) {
+    const c = net.connect(s.port, '127.0.0.1');
+    c.on('error', () => {});
+    idle.push(c);
+  }
+  await Promise.all(idle.map((c) => once(c, 'connect').catch(() => {})));
+
+  // Three heavy plans (about a second each), one from each operator identity.
+  const plans = [TOKENS.operator, TOKENS.alice, TOKENS.bob].map((token, k) => {
+    const t0 = Date.now();
+    return api(s, 'POST', '/api/v1/plans', { token, body: heavyRequest(1000, k + 1) }).then((r) => ({ status: r.status, ms: Date.now() - t0 }));
+  });
+  await sleep(150);  // the first is being computed, the others wait in the planner's queue
+
+  const rest = await timedEstop();
+  console.log(`estop by POST under attack: ${rest.r.status} in ${rest.ms.toFixed(1)} ms, controller ${rest.r.json?.controller}`);
+  assert.equal(rest.r.status, 200, rest.r.body);
+  assert.equal(rest.r.json.controller, 'estop');
+  assert.ok(rest.ms < 250, `answered in ${rest.ms} ms`);
+
+  await reset();
+  const t0 = process.hrtime.bigint();
+  op.send({ type: 'estop' });
+  const ev = await op.waitFor((m) => m.type === 'event' && m.event === 'estop', 2000);
+  const streamMs = Number(process.hrtime.bigint() - t0) / 1e6;
+  console.log(`estop by stream message under attack: event in ${streamMs.toFixed(1)} ms ("${ev.message}")`);
+  assert.ok(streamMs < 250, `event after ${streamMs} ms`);
+  const st = await api(s, 'GET', '/api/v1/state', { token: TOKENS.observer });
+  assert.equal(st.json.controller, 'estop');
+
+  const results = await Promise.all(plans);
+  console.log(`heavy plans: ${results.map((p) => `${p.status} in ${p.ms} ms`).join(', ')}`);
+  assert.ok(results.every((p) => p.status === 200 || p.status === 503), JSON.stringify(results));
+  const metrics = (await api(s, 'GET', '/metrics', { token: TOKENS.observer })).body;
+  const evicted = Number(metrics.match(/^telerobot_connections_evicted_total (\d+)/m)[1]);
+  console.log(`connections evicted to make room: ${evicted}`);
+  assert.ok(evicted > 0, 'the idle connections were evicted, not the operator refused');
+  for (const c of idle) c.destroy();
+  await reset();
+  op.close();
+});
+
+test('observers may not E-STOP over the stream; an estop while in estop is answered at once', async () => {
+  const ob = openStream(s, { token: TOKENS.observer });
+  await ob.opened;
+  ob.send({ type: 'estop' });
+  const err = await ob.waitFor((m) => m.type === 'error');
+  assert.equal(err.error.code, 'forbidden');
+  assert.equal((await api(s, 'GET', '/api/v1/state', { token: TOKENS.observer })).json.controller, 'idle');
+  const op = openStream(s, { token: TOKENS.operator });
+  await op.opened;
+  op.send({ type: 'estop' });
+  await op.waitFor((m) => m.type === 'event' && m.event === 'estop');
+  const before = op.messages.filter((m) => m.event === 'estop').length;
+  op.send({ type: 'estop' });
+  await sleep(300);
+  assert.equal(op.messages.filter((m) => m.event === 'estop').length, before + 1, 'a second estop is acknowledged too');
+  await reset();
+  ob.close(); op.close();
+});
