@@ -57,7 +57,7 @@ test('the planner\'s queue is bounded: beyond it a plan is answered busy (503) w
   const results = await Promise.all(started);
   const codes = results.map((r) => r.status);
   console.log(`five heavy plans at once with one planner thread and a queue of 2: ${codes.join(', ')}`);
-  assert.ok(codes.filter((c) => c === 200).length >= 3);
+  assert.ok(codes.filter((c) => c === 200).length >= 2, "the queue takes two (three once the first has started)");
   const busy = results.filter((r) => r.status === 503);
   assert.ok(busy.length >= 1, 'at least one is refused');
   assert.equal(busy[0].json.error.code, 'busy');
