@@ -3,6 +3,8 @@ project(telerobot VERSION 0.1.0 LANGUAGES CXX)
 
 option(TELEROBOT_BUILD_TESTS "Build the unit and integration tests" ON)
 option(TELEROBOT_BUILD_SERVER "Build telerobotd and telerobotctl (needs Boost 1.81 and OpenSSL)" ON)
+option(TELEROBOT_BUILD_FUZZERS "Build the libFuzzer targets (clang; scripts/fuzz.sh)" OFF)
+set(TELEROBOT_SANITIZE "" CACHE STRING "Instrument every target: address,undefined or thread (scripts/sanitize.sh)")
 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -11,6 +13,15 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 include(cmake/TelerobotWarnings.cmake)
+
+if(TELEROBOT_SANITIZE)
+  # Any report fails the run: UBSan aborts instead of printing and going on.
+  add_compile_options(-fsanitize=${TELEROBOT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${TELEROBOT_SANITIZE})
+endif()
+if(TELEROBOT_BUILD_FUZZERS)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)

@@ -36,6 +36,7 @@ add_library(telerobot_server STATIC
   src/tls.cpp
   src/local_ca.cpp
   src/listener.cpp
+  src/http_request.cpp
   src/http_session.cpp
   src/websocket_session.cpp)
 add_library(telerobot::server ALIAS telerobot_server)

@@ -4,6 +4,10 @@ include(GoogleTest)
 # Every tests/unit/test_*.cpp is one GoogleTest executable linked against the core libraries.
 file(GLOB TELEROBOT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
 list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_supervision\\.cpp$")  # built below
+if(TELEROBOT_SANITIZE)
+  # It replaces malloc to count the loop's allocations, which the sanitizers' own allocator forbids.
+  list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_loop_no_allocation\\.cpp$")
+endif()
 foreach(src IN LISTS TELEROBOT_UNIT_TESTS)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -27,6 +31,10 @@ if(TELEROBOT_BUILD_SERVER)
     PRIVATE spdlog::spdlog PkgConfig::SYSTEMD GTest::gtest GTest::gtest_main Threads::Threads)
   set_target_properties(test_supervision PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   gtest_discover_tests(test_supervision DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+endif()
+
+if(TELEROBOT_BUILD_SERVER AND TARGET telerobot::server)
+  add_subdirectory(fuzz)
 endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)

@@ -148,6 +148,9 @@ MotionInfo MotionEngine::start_motion(const planner::MotionRequest& request, Pla
     const planner::Increments inc = planner::split_into_increments(request.waypoints, request.increment_m);
     motion.op = std::make_unique<SimulatedOperator>(inc.points, request.velocity_m_s, request.policy,
                                                     options_.operator_rtt_s, robot_.control_period_s);
+    // The operator begins once the approach has been consumed (track()); with no approach
+    // (the arm already at the first waypoint) there is nothing to consume, so it begins now.
+    if (motion.main_start == 0) motion.op->begin(last_.cycle);
   }
   return motion.info;
 }

@@ -4,6 +4,7 @@
 #include <boost/beast/websocket.hpp>
 
 #include "api.hpp"
+#include "http_request.hpp"
 #include "json_body.hpp"
 #include "limited_file.hpp"
 #include "metrics.hpp"
@@ -33,30 +34,6 @@ void common_headers(http::response<Body>& res, const ApiResponse& r) {
   for (const auto& [k, v] : r.headers) res.insert(k, v);
 }
 
-// What Beast's accept would refuse with a plain-text 400: refused here as the contract's JSON.
-bool valid_upgrade(const http::request<http::string_body>& req) {
-  const std::string_view key = req[http::field::sec_websocket_key];
-  if (req.method() != http::verb::get || req.version() != 11 ||
-      req[http::field::sec_websocket_version] != "13")
-    return false;
-  if (key.size() != 24 || !key.ends_with("==")) return false;  // base64 of 16 bytes
-  for (char c : key.substr(0, 22))
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '/')) return false;
-  return true;
-}
-
-ApiRequest to_api_request(const http::request<http::string_body>& req, const std::string& remote) {
-  ApiRequest a;
-  a.method = std::string(req.method_string());
-  a.target = std::string(req.target());
-  a.authorization = std::string(req[http::field::authorization]);
-  a.cookie = std::string(req[http::field::cookie]);
-  a.origin = std::string(req[http::field::origin]);
-  a.sec_fetch_site = std::string(req["Sec-Fetch-Site"]);
-  a.remote_address = remote;
-  a.body = req.body();
-  return a;
-}
 }  // namespace
 
 HttpSession::HttpSession(net::ip::tcp::socket&& socket, ServerContext& ctx,

@@ -226,6 +226,7 @@ it('E-STOP from the keyboard stops the arm within one control period and Reset b
   await page.keyboard.press('Escape');
   await page.locator(`${tid('controller-state')}[data-state=estop]`).waitFor({ timeout: 2000 });
   await page.waitForTimeout(1500);
+  assert.equal(await page.evaluate(() => document.body.dataset.estopVia), 'stream', 'the open stream carried the E-STOP');
   const { esc_at, samples } = await page.evaluate(() => ({ esc_at: window.__esc_at, samples: window.__samples }));
   const k = samples.findIndex((s) => s.controller === 'estop');
   assert.ok(k > 0, 'telemetry shows the run, then the estop');

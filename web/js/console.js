@@ -17,6 +17,7 @@ import { MotionPanel } from './motion.js';
 const $ = (id) => document.querySelector(`[data-testid="${id}"]`);
 const LEASE_S = 30;
 const READOUT_MS = 100;
+const ESTOP_STREAM_WAIT_MS = 250;  // then E-STOP goes by POST too
 
 function fmt_m(v) { return Number.isFinite(v) ? v.toFixed(4) : '–'; }
 
@@ -312,6 +313,7 @@ export class Console {
         break;
       case 'estop':
       case 'fault':
+        if (ev.event === 'estop') this.estop_confirmed?.();
         this.set_controller(ev.event);
         if (ev.event === 'fault') show_error($('safety-error'), 'Fault', new Error(ev.message ?? 'The controller reported a fault.'));
         this.history.refresh();
@@ -394,8 +396,18 @@ export class Console {
     this.jog.forget();
     this.estop_sent_ms = performance.now();
     if (this.role === 'observer') { show_error(err, 'E-STOP', new Error(this.why_not_command())); return; }
+    // Over the open stream first: no new connection, no TLS handshake on the way to the
+    // loop. Should the `estop` event not come back at once, POST it as well.
+    if (this.stream.send({ type: 'estop' })) {
+      const confirmed = await new Promise((resolve) => {
+        const timer = setTimeout(() => { this.estop_confirmed = null; resolve(false); }, ESTOP_STREAM_WAIT_MS);
+        this.estop_confirmed = () => { clearTimeout(timer); this.estop_confirmed = null; resolve(true); };
+      });
+      if (confirmed) { document.body.dataset.estopVia = 'stream'; this.set_controller('estop'); this.poll_state(); return; }
+    }
     try {
       const res = await api.estop();
+      document.body.dataset.estopVia = 'post';
       this.estop_cycle = res?.requested_at_cycle;
       this.set_controller('estop');
     } catch (e) { show_error(err, 'E-STOP', e); }

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# Sanitizer builds as tests (issue 7), each in a build folder of its own, with clang 14:
+#   scripts/sanitize.sh asan   ASan+UBSan: the unit tests, the fuzz regressions and every
+#                              integration suite against an instrumented telerobotd
+#   scripts/sanitize.sh tsan   TSan: the unit tests and the suites of the controller and the
+#                              stream (threads meet there) against an instrumented telerobotd
+#   scripts/sanitize.sh all    both
+#   scripts/sanitize.sh configure asan|tsan DIR   configure only (scripts/fuzz.sh uses it)
+# The integration suites use telerobotctl from the normal build (build/, or
+# TELEROBOT_BUILD_DIR): it is a client, and the server is what the sanitizers watch.
+# Any sanitizer report ends the instrumented process with an error, which fails the suite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+jobs=${TELEROBOT_JOBS:-2}
+normal=${TELEROBOT_BUILD_DIR:-build}
+
+log() { printf '\033[1m[sanitize]\033[0m %s\n' "$*" >&2; }
+
+configure() {  # kind dir
+  local kind=$1 dir=$2 flags
+  case "$kind" in
+    asan) flags=(-DTELEROBOT_SANITIZE=address,undefined -DTELEROBOT_BUILD_FUZZERS=ON) ;;
+    tsan) flags=(-DTELEROBOT_SANITIZE=thread) ;;
+    *) echo "unknown sanitizer build: $kind" >&2; exit 2 ;;
+  esac
+  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+    "${flags[@]}" >/dev/null
+}
+
+export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:history_size=4}
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/sanitizers/lsan.supp}
+
+integration() {  # dir suites...
+  local dir=$1; shift
+  [ -x "$normal/bin/telerobotctl" ] || { echo "build $normal first (scripts/setup.sh build)" >&2; exit 2; }
+  local failed=0
+  for suite in "$@"; do
+    log "integration $suite against $dir/bin/telerobotd"
+    TELEROBOTD="$root/$dir/bin/telerobotd" TELEROBOTCTL="$root/$normal/bin/telerobotctl" TELEROBOT_SOURCE_DIR="$root" \
+      TELEROBOT_SANITIZED=1 node --test "tests/integration/$suite.test.mjs" >"$dir/integration-$suite.log" 2>&1 \
+      || { failed=1; log "FAILED: $suite (log: $dir/integration-$suite.log)"; tail -60 "$dir/integration-$suite.log"; }
+    grep -E "^# (pass|fail) " "$dir/integration-$suite.log" | tr '\n' ' ' >&2; echo >&2
+  done
+  return $failed
+}
+
+run() {  # kind
+  local kind=$1 dir=build-$1 status=0
+  log "$kind: configuring and building in $dir"
+  configure "$kind" "$dir"
+  local targets=(telerobotd)
+  mapfile -t units < <(cd tests/unit && ls test_*.cpp | sed 's/\.cpp$//' | grep -v test_loop_no_allocation)
+  targets+=("${units[@]}")
+  [ "$kind" = asan ] && targets+=(replay_http replay_stream replay_motion replay_frames replay_paths)
+  cmake --build "$dir" -j "$jobs" --target "${targets[@]}"
+  log "$kind: unit tests"
+  (cd "$dir" && ctest --output-on-failure -j "$jobs" -L unit -E "^integration|^browser") || status=1
+  if [ "$kind" = asan ]; then
+    integration "$dir" routes bad_input motion stream records limits hostile estop_reach authz bounded network || status=1
+  else
+    integration "$dir" stream estop_reach authz || status=1
+  fi
+  return $status
+}
+
+case "${1:-all}" in
+  configure) configure "${2:?asan or tsan}" "${3:?build dir}" ;;
+  asan | tsan) run "$1" ;;
+  all) s=0; run asan || s=1; run tsan || s=1; exit $s ;;
+  *) echo "usage: scripts/sanitize.sh asan|tsan|all | configure asan|tsan DIR" >&2; exit 2 ;;
+esac
