@@ -54,7 +54,8 @@ run() {  # kind
   local targets=(telerobotd)
   mapfile -t units < <(cd tests/unit && ls test_*.cpp | sed 's/\.cpp$//' | grep -v test_loop_no_allocation)
   targets+=("${units[@]}")
-  [ "$kind" = asan ] && targets+=(replay_http replay_stream replay_motion replay_frames replay_paths)
+  [ "$kind" = asan ] && targets+=(replay_http replay_stream replay_motion replay_frames replay_paths
+    fuzz_http fuzz_stream fuzz_motion fuzz_frames fuzz_paths)
   cmake --build "$dir" -j "$jobs" --target "${targets[@]}"
   log "$kind: unit tests"
   (cd "$dir" && ctest --output-on-failure -j "$jobs" -L unit -E "^integration|^browser") || status=1

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One entry point for a fresh Debian 12 machine (run as root):
 #   scripts/setup.sh run    install what is missing, build, start telerobotd on the simulated arm
-#   scripts/setup.sh test   install what is missing, build, run every test
+#   scripts/setup.sh test   install what is missing, build, run every test (also the
+#                           sanitizer builds and the fuzz targets: scripts/sanitize.sh, fuzz.sh)
 #   scripts/setup.sh build  install what is missing and build
 # Packages come from Debian (scripts/deps/apt-*.txt) and npm (web/package-lock.json,
 # tests/integration/package-lock.json); nothing else is downloaded.
@@ -60,9 +61,17 @@ case "$action" in
     exec "$build_dir/bin/telerobotd" --config config/telerobot.json "$@"
     ;;
   test)
+    # Every test: the normal build's suite (unit, fuzz regressions, integration, browser),
+    # then the sanitizer builds (ASan+UBSan, TSan) and every fuzz target for a while.
     log "running every test"
-    cd "$build_dir"
-    exec ctest --output-on-failure -j "$jobs" "$@"
+    status=0
+    (cd "$build_dir" && ctest --output-on-failure -j "$jobs" "$@") || status=1
+    log "sanitizer builds (scripts/sanitize.sh all)"
+    TELEROBOT_BUILD_DIR="$build_dir" scripts/sanitize.sh all || status=1
+    log "fuzzing each target for ${TELEROBOT_FUZZ_SECONDS:-20} s (scripts/fuzz.sh)"
+    scripts/fuzz.sh "${TELEROBOT_FUZZ_SECONDS:-20}" || status=1
+    if ((status)); then log "some tests FAILED (see above)"; else log "every test passed"; fi
+    exit $status
     ;;
   *)
     echo "usage: scripts/setup.sh run|test|build" >&2

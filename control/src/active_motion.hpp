@@ -41,6 +41,8 @@ struct MotionEngine::Active {
   bool stopping = false;
   std::string stop_message;
   Vec3 last_target = Vec3::Zero();
+  double progress_sent = 0.0;   // progress last announced
+  uint64_t progress_cycle = 0;  // and when
 };
 
 }  // namespace telerobot::control

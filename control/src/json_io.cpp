@@ -265,7 +265,10 @@ json to_json(const MotionSummary& s) {
               {"peak_joint_velocity_ratio", s.peak_joint_velocity_ratio},
               {"peak_joint_acceleration_ratio", s.peak_joint_acceleration_ratio},
               {"samples", s.samples},
-              {"deadline_misses", s.deadline_misses}};
+              {"deadline_misses", s.deadline_misses},
+              {"distance_m", s.distance_m},
+              {"approach_duration_s", s.approach_duration_s},
+              {"approach_peak_speed_m_s", s.approach_peak_speed_m_s}};
   if (s.mode == planner::Mode::low) {
     out["increments"] = s.increments;
     out["stops"] = s.stops;
@@ -285,6 +288,11 @@ json to_json(const MotionInfo& info) {
               {"progress", info.progress}};
   if (info.mode == planner::Mode::low) out["policy"] = to_string(info.policy);
   if (info.summary) out["summary"] = to_json(*info.summary);
+  if (!info.path.empty()) {
+    json path = json::array();
+    for (const Vec3& p : info.path) path.push_back(vec(p));
+    out["path"] = path;
+  }
   return out;
 }
 
@@ -324,27 +332,48 @@ MotionInfo motion_info_from_json(const json& body) {
     s.increments = j.value("increments", std::vector<int>{});
     s.stops = j.value("stops", 0);
     s.wait_time_s = j.value("wait_time_s", 0.0);
+    s.distance_m = j.value("distance_m", 0.0);
+    s.approach_duration_s = j.value("approach_duration_s", 0.0);
+    s.approach_peak_speed_m_s = j.value("approach_peak_speed_m_s", 0.0);
     info.summary = s;
   }
   return info;
 }
 
-json to_json(const PlanResult& plan, std::size_t max_preview_points) {
-  const planner::Trajectory& t = plan.motion;
+namespace {
+// At most `max_points` evenly spaced samples of `t` (ends included); times start at `t0_s`.
+json preview_of(const planner::Trajectory& t, std::size_t max_points, double t0_s) {
   json ts = json::array(), xs = json::array(), qs = json::array();
   const std::size_t n = t.size();
-  const std::size_t points = std::min(n, std::max<std::size_t>(2, max_preview_points));
+  const std::size_t points = std::min(n, std::max<std::size_t>(2, max_points));
   for (std::size_t j = 0; j < points && n > 0; ++j) {
     const std::size_t k = points == 1 ? 0 : j * (n - 1) / (points - 1);
-    ts.push_back(static_cast<double>(k) * t.period_s);
+    ts.push_back(t0_s + static_cast<double>(k) * t.period_s);
     xs.push_back(vec(t.x[k]));
     qs.push_back(arr(t.q[k]));
   }
+  return {{"t", ts}, {"x", xs}, {"q", qs}};
+}
+
+double peak_speed(const planner::Trajectory& t) {
+  double peak = 0.0;
+  for (std::size_t k = 1; k < t.size(); ++k) peak = std::max(peak, (t.x[k] - t.x[k - 1]).norm() / t.period_s);
+  return peak;
+}
+}  // namespace
+
+json to_json(const PlanResult& plan, std::size_t max_preview_points) {
+  const planner::Trajectory& t = plan.motion;
+  json preview = preview_of(t, max_preview_points, 0.0);
+  // The approach comes first, at negative times so that the motion proper starts at 0.
+  if (plan.approach.size() > 0)
+    preview["approach"] = preview_of(plan.approach, max_preview_points / 4, -plan.approach.duration_s());
   json out = {{"planned_duration_s", plan.planned_duration_s},
               {"path_length_m", plan.path_length_m},
-              {"samples", n},
+              {"samples", t.size()},
               {"approach_duration_s", plan.approach.duration_s()},
-              {"preview", {{"t", ts}, {"x", xs}, {"q", qs}}}};
+              {"approach_peak_speed_m_s", peak_speed(plan.approach)},
+              {"preview", preview}};
   if (!plan.increments.empty()) out["increments"] = plan.increments;
   return out;
 }
@@ -375,6 +404,7 @@ json to_json(const Event& e) {
   json out = {
       {"type", "event"}, {"event", e.event}, {"motion_id", opt_id(e.motion_id)}, {"message", e.message}};
   if (e.seq) out["seq"] = *e.seq;
+  if (e.progress) out["progress"] = *e.progress;
   return out;
 }
 

@@ -13,6 +13,8 @@
 namespace telerobot::control {
 namespace {
 
+constexpr double kProgressBeforeDone = 0.999;
+
 std::vector<rt::Setpoint> to_setpoints(const planner::Trajectory& t, uint32_t tag, std::size_t first_index) {
   std::vector<rt::Setpoint> out(t.size());
   for (std::size_t k = 0; k < t.size(); ++k) {
@@ -20,6 +22,19 @@ std::vector<rt::Setpoint> to_setpoints(const planner::Trajectory& t, uint32_t ta
     out[k].qd = t.qd[k];
     out[k].motion_tag = tag;
     out[k].index = static_cast<uint32_t>(first_index + k);
+  }
+  return out;
+}
+
+// At most MotionInfo::kPathPoints points of the approach and the motion, evenly spaced.
+std::vector<Vec3> path_points(const PlanResult& plan) {
+  const std::size_t n = plan.approach.size() + plan.motion.size();
+  std::vector<Vec3> out;
+  if (n == 0) return out;
+  const std::size_t m = std::min(n, MotionInfo::kPathPoints);
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::size_t k = m == 1 ? 0 : j * (n - 1) / (m - 1);
+    out.push_back(k < plan.approach.size() ? plan.approach.x[k] : plan.motion.x[k - plan.approach.size()]);
   }
   return out;
 }
@@ -56,7 +71,16 @@ PlanResult MotionEngine::plan(const planner::MotionRequest& request, const Joint
   planner::check_waypoints(kinematics_, request.waypoints);
   const JointArray q0 = kinematics_.inverse_or_throw(request.waypoints.front(), "waypoint 1");
   if ((kinematics_.forward(from) - request.waypoints.front()).norm() > 1e-6) {
-    result.approach = planner::plan_joint_move(kinematics_, from, q0);
+    // At no more than the operator's speed: the approach is part of what they asked for.
+    const double speed = std::min(request.velocity_m_s, options_.approach_speed_m_s);
+    result.approach = planner::plan_joint_move(kinematics_, from, q0, 0.5, speed);
+    if (result.approach.duration_s() > options_.bounds.max_duration_s) {
+      throw Error(ErrorKind::unprocessable, "motion_too_long",
+                  "the approach from where the arm is to waypoint 1 would take " +
+                      std::to_string(result.approach.duration_s()) + " s at " + std::to_string(speed) +
+                      " m/s; at most " + std::to_string(options_.bounds.max_duration_s) +
+                      " s is allowed: raise the velocity or start closer");
+    }
   }
   const planner::RequestBounds& bounds = options_.bounds;
   if (request.mode == planner::Mode::high) {
@@ -122,6 +146,7 @@ MotionEngine::Active& MotionEngine::open_motion(planner::Mode mode, planner::Pol
   motion->corner_deviation = plan.motion.corner_deviation_m;
   motion->record = std::make_unique<RecordWriter>(history_.record_file(motion->info.id));
   ++next_tag_;
+  motion->info.path = path_points(plan);
   motion->samples = to_setpoints(plan.approach, motion->tag, 0);
   motion->main_start = motion->samples.size();
   if (mode == planner::Mode::high) {
@@ -253,8 +278,21 @@ void MotionEngine::pump(PumpOutput& out) {
   pending_events_.clear();
   rt::Measurement m;
   while (fifos_.output.pop(m)) observe(m, out);
-  if (active_) feed(*active_, out);
+  if (active_) {
+    feed(*active_, out);
+    announce_progress(*active_, out);
+  }
   if (!waiters_.empty() || !pending_taken_.empty()) release_waiters(out, false);
+}
+
+void MotionEngine::announce_progress(Active& motion, PumpOutput& out) {
+  // Observers see progress too: at most ten times a second, when it moved.
+  const uint64_t every = std::max<uint64_t>(1, static_cast<uint64_t>(0.1 / robot_.control_period_s));
+  if (motion.info.progress <= motion.progress_sent || last_.cycle < motion.progress_cycle + every) return;
+  motion.progress_sent = motion.info.progress;
+  motion.progress_cycle = last_.cycle;
+  Event e{"progress", motion.info.id, "", {}, motion.info.progress};
+  out.events.push_back(std::move(e));
 }
 
 void MotionEngine::observe(const rt::Measurement& m, PumpOutput& out) {
@@ -352,26 +390,34 @@ void MotionEngine::track(Active& motion, const rt::Measurement& m, const Vec3& x
   motion.record->write(m, static_cast<double>(m.cycle - motion.start_cycle) * robot_.control_period_s, phase,
                        x_ref, x);
   if (m.cycle % 100 == 0) motion.record->flush();
-  if (motion.main_begun) motion.summary.add(x_ref, x, m.q_ref, (m.flags & rt::kDeadlineMiss) != 0);
+  if (motion.main_begun) {
+    motion.summary.add(x_ref, x, m.q_ref, (m.flags & rt::kDeadlineMiss) != 0);
+  } else {
+    motion.summary.add_approach(x);
+  }
 
   const auto consumed_all = static_cast<std::size_t>(motion.last_index + 1) >= motion.pushed;
   const std::size_t total = motion.samples.size();
   bool done;
+  double progress = 0.0;  // from what the loop executed, never from a clock
   if (!motion.live) {
     done = motion.last_index + 1 >= static_cast<int64_t>(total);
-    motion.info.progress =
-        total > 0 ? static_cast<double>(motion.last_index + 1) / static_cast<double>(total) : 1.0;
+    const auto main = static_cast<double>(total - motion.main_start);
+    if (motion.main_begun && main > 0.0)
+      progress = static_cast<double>(motion.last_index + 1 - static_cast<int64_t>(motion.main_start)) / main;
   } else {
     const bool drained = motion.pushed >= total && consumed_all && motion.live_planner->at_rest() &&
                          !motion.tail && motion.done_at.empty();
     if (motion.op) {
       done = drained && motion.op->all_sent() && motion.main_begun;
-      motion.info.progress = static_cast<double>(motion.done_seq) /
-                             static_cast<double>(std::max<std::size_t>(1, motion.op->total()));
+      progress = static_cast<double>(motion.done_seq) /
+                 static_cast<double>(std::max<std::size_t>(1, motion.op->total()));
     } else {
       done = drained;
     }
   }
+  // 1 is kept for the end (close_motion): the last sample executed is not yet the arm settled.
+  motion.info.progress = std::max(motion.info.progress, std::min(progress, kProgressBeforeDone));
   if (!done) {
     motion.samples_done = false;
     return;
@@ -413,6 +459,7 @@ void MotionEngine::close_motion(MotionStatus status, const std::string& message,
   // Stops, estops and faults are announced when the loop reports them; only a normal end
   // needs its own event.
   if (status == MotionStatus::done) out.events.push_back({"motion_done", motion.info.id, "motion done", {}});
+  motion.info.path.clear();  // only while it runs
   history_.add(motion.info);
   active_.reset();
 }

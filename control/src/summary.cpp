@@ -39,6 +39,23 @@ void SummaryAccumulator::add(const Vec3& x_ref, const Vec3& x, const JointArray&
   ++cycles_;
 }
 
+void SummaryAccumulator::add_approach(const Vec3& x) {
+  const std::size_t w = kSpeedWindowCycles;
+  if (approach_window_.size() < w + 1) {
+    approach_window_.push_back(x);
+  } else {
+    approach_window_[approach_cycles_ % (w + 1)] = x;
+  }
+  ++approach_cycles_;
+  if (approach_cycles_ > w) {
+    // The oldest and the newest of the ring: w cycles apart.
+    const Vec3& newest = approach_window_[(approach_cycles_ - 1) % (w + 1)];
+    const Vec3& oldest = approach_window_[approach_cycles_ % (w + 1)];
+    approach_peak_speed_ =
+        std::max(approach_peak_speed_, (newest - oldest).norm() / (static_cast<double>(w) * period_s_));
+  }
+}
+
 void SummaryAccumulator::truncate(std::size_t n) {
   if (n >= cycles_) return;
   cycles_ = n;
@@ -63,6 +80,8 @@ MotionSummary SummaryAccumulator::finish(planner::Mode mode, MotionStatus status
   s.peak_joint_velocity_ratio = peak_velocity_ratio_;
   s.peak_joint_acceleration_ratio = peak_acceleration_ratio_;
   s.increments = increments;
+  s.approach_duration_s = static_cast<double>(approach_cycles_) * period_s_;
+  s.approach_peak_speed_m_s = approach_peak_speed_;
   for (double d : corner_deviation) s.max_corner_deviation_m = std::max(s.max_corner_deviation_m, d);
 
   const std::size_t n = x_.size();
@@ -81,6 +100,10 @@ MotionSummary SummaryAccumulator::finish(planner::Mode mode, MotionStatus status
     s.max_contour_error_m = std::max(s.max_contour_error_m, contour);
   }
   s.rms_tracking_error_m = n > 0 ? std::sqrt(sum2 / static_cast<double>(n)) : 0.0;
+  // Measured distance: over the speed window, so encoder quantisation does not add up.
+  for (std::size_t k = kSpeedWindowCycles; k < n; k += kSpeedWindowCycles)
+    s.distance_m += (x_[k] - x_[k - kSpeedWindowCycles]).norm();
+  if (n > 1) s.distance_m += (x_[n - 1] - x_[(n - 1) / kSpeedWindowCycles * kSpeedWindowCycles]).norm();
 
   const std::size_t w = kSpeedWindowCycles, half = w / 2;
   for (std::size_t k = half; k + half < n; ++k) {

@@ -104,7 +104,7 @@ Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionReques
 }
 
 Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& from, const JointArray& to,
-                           double fraction) {
+                           double fraction, double max_speed_m_s) {
   const arm::RobotConfig& config = kinematics.config();
   const double period = config.control_period_s;
   // Trapezoid in a normalised coordinate sigma (0..1) with a third of the time accelerating:
@@ -116,6 +116,18 @@ Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& 
     const double a = config.joints[i].max_acceleration * fraction;
     duration = std::max({duration, 1.5 * d / v, std::sqrt(4.5 * d / a)});
   }
+  // The tool moves at |J(q(sigma)) dq| sigma_dot: bound its largest value along the move (on
+  // a fine grid of sigma, with a margin for between the grid points) by the speed asked for.
+  const Eigen::Vector3d dq(to[0] - from[0], to[1] - from[1], to[2] - from[2]);
+  double tool_per_sigma = 0.0;
+  constexpr int kGrid = 64;
+  for (int k = 0; k <= kGrid; ++k) {
+    const double sigma = static_cast<double>(k) / kGrid;
+    JointArray q{};
+    for (std::size_t i = 0; i < 3; ++i) q[i] = from[i] + (to[i] - from[i]) * sigma;
+    tool_per_sigma = std::max(tool_per_sigma, (kinematics.jacobian(q) * dq).norm());
+  }
+  if (max_speed_m_s > 0.0) duration = std::max(duration, 1.5 * 1.02 * tool_per_sigma / max_speed_m_s);
   Trajectory trajectory;
   trajectory.period_s = period;
   const auto steps = static_cast<std::size_t>(std::ceil(duration / period));

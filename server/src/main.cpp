@@ -77,6 +77,7 @@ int run(const Flags& flags) {
   options.record_retention = config.record_retention;
   options.record_retention_bytes = config.record_retention_bytes;
   options.max_queued_increments = config.max_queued_increments;
+  options.approach_speed_m_s = config.approach_speed_m_s;
   options.watchdog_stops_high_level = config.watchdog_stops_high_level;
   options.rt_priority = config.rt_priority;
   options.rt_cpu = config.rt_cpu;

@@ -129,6 +129,10 @@ ServerConfig ServerConfig::load(const std::filesystem::path& file) {
   read(st, "socket_send_buffer_bytes", c.stream.socket_send_buffer_bytes, file, "stream.");
   if (!(c.stream.default_rate_hz > 0)) bad(file, "stream.default_rate_hz", "must be > 0");
 
+  const json& mo = section(doc, "motion", file);
+  read(mo, "approach_speed_m_s", c.approach_speed_m_s, file, "motion.");
+  if (!(c.approach_speed_m_s > 0)) bad(file, "motion.approach_speed_m_s", "must be > 0");
+
   const json& wd = section(doc, "watchdog", file);
   read(wd, "timeout_s", c.watchdog_timeout_s, file, "watchdog.");
   read(wd, "stops_high_level", c.watchdog_stops_high_level, file, "watchdog.");

@@ -55,6 +55,7 @@ struct ServerConfig {
   double max_lease_s = 600.0;
   LimitsConfig limits;
   StreamConfig stream;
+  double approach_speed_m_s = 1e9;  // motion.approach_speed_m_s; the motion's own velocity caps it
   double watchdog_timeout_s = 0.5;
   bool watchdog_stops_high_level = false;
   std::size_t record_retention = 200;

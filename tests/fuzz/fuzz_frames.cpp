@@ -20,7 +20,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto& srv = fuzz::FuzzServer::instance();
   const server::LimitsConfig limits;
   boost::asio::io_context ioc;
-  beast::test::stream wire(ioc);
+  beast::test::stream wire(ioc), client(ioc);
+  wire.connect(client);  // what the server writes (the handshake answer, pongs) goes there
   wire.append(
       "GET /api/v1/stream HTTP/1.1\r\nHost: localhost\r\nUpgrade: websocket\r\nConnection: upgrade\r\n"
       "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n");

@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include <spdlog/spdlog.h>
+
 #include "telerobot/arm/robot_config.hpp"
 
 namespace telerobot::fuzz {
@@ -22,6 +24,7 @@ namespace {
 const std::filesystem::path kSource = TELEROBOT_SOURCE_DIR;
 
 const char* tokens_set() {
+  spdlog::set_level(spdlog::level::critical);  // estops and refusals are the fuzzer's daily bread
   setenv("TELEROBOT_OPERATOR_TOKEN", kOperatorToken, 1);
   setenv("TELEROBOT_OBSERVER_TOKEN", kObserverToken, 1);
   return "";

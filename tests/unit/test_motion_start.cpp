@@ -3,6 +3,7 @@
 // policies, and runs to its end.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "telerobot/control/json_io.hpp"
@@ -82,4 +83,56 @@ TEST_F(MotionStart, HighLevelMotionRunsFromExactlyItsFirstWaypoint) {
   ASSERT_EQ(system.run(high_to(here, kStart), 60.0).status, control::MotionStatus::done);
   const auto again = system.run(high_to(kStart, kLow[1]), 60.0);
   EXPECT_EQ(again.status, control::MotionStatus::done) << again.message;
+}
+
+TEST_F(MotionStart, ApproachMovesAtNoMoreThanTheAssignedSpeedAndIsReportedApart) {
+  control::LockstepSystem system(robot(), options_, robot().home);
+  // From home to the paper's first waypoint: about 12 cm away.
+  planner::MotionRequest r = high_to(kStart, {0.318, 0.067, 0.255});
+  r.velocity_m_s = 0.03;
+  const auto plan = system.engine().plan(r, system.engine().hold_position());
+  ASSERT_GT(plan.approach.size(), 1u);
+  double planned_peak = 0.0;
+  for (std::size_t k = 1; k < plan.approach.size(); ++k)
+    planned_peak =
+        std::max(planned_peak, (plan.approach.x[k] - plan.approach.x[k - 1]).norm() / plan.approach.period_s);
+  EXPECT_LE(planned_peak, 0.03 * 1.001) << "planned approach speed";
+  EXPECT_GT(planned_peak, 0.03 * 0.8) << "not needlessly slow";
+
+  const auto info = system.run(r, 120.0);
+  ASSERT_EQ(info.status, control::MotionStatus::done) << info.message;
+  const auto& s = *info.summary;
+  EXPECT_GT(s.approach_duration_s, 1.0);
+  EXPECT_LE(s.approach_peak_speed_m_s, 0.03 * 1.03) << "measured approach speed";
+  EXPECT_GT(s.approach_peak_speed_m_s, 0.03 * 0.7);
+  EXPECT_LE(s.peak_speed_m_s, 0.03 * 1.01);
+}
+
+TEST_F(MotionStart, ProgressComesFromTheLoopIsMonotonicAndReachesOneOnlyAtTheEnd) {
+  // High mode counts samples; low mode counts its increments done (4 here).
+  for (const auto& [request, last_before_done, announced] :
+       {std::tuple{high_to(kStart, {0.318, 0.067, 0.255}), 0.99, std::size_t{10}},
+        std::tuple{low(planner::Policy::blend), 0.75, std::size_t{3}}}) {
+    control::LockstepSystem system(robot(), options_, robot().home);
+    std::vector<double> seen, events;
+    bool done_seen = false;
+    const auto info = system.run(request, 120.0, [&](const control::PumpOutput& out) {
+      const auto& motions = system.engine().motions();
+      if (motions.empty()) return;
+      const auto& m = motions.back();
+      if (m.status == control::MotionStatus::done) done_seen = true;
+      if (!done_seen) seen.push_back(m.progress);
+      for (const auto& e : out.events)
+        if (e.event == "progress") events.push_back(*e.progress);
+    });
+    ASSERT_EQ(info.status, control::MotionStatus::done);
+    EXPECT_DOUBLE_EQ(info.progress, 1.0);
+    ASSERT_FALSE(seen.empty());
+    EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end())) << "monotonic";
+    EXPECT_LT(seen.back(), 1.0) << "1 only once done";
+    EXPECT_GE(seen.back(), last_before_done);
+    EXPECT_EQ(seen.front(), 0.0) << "nothing during the approach";
+    EXPECT_GE(events.size(), announced) << "announced to observers";
+    EXPECT_TRUE(std::is_sorted(events.begin(), events.end()));
+  }
 }

@@ -15,6 +15,7 @@ struct ControllerOptions {
   uint64_t record_retention_bytes = 2ull << 30;  // and at most this many bytes of records
   std::size_t max_queued_increments = 256;       // live increments waiting; more are refused
   planner::RequestBounds bounds;                 // what one request may ask
+  double approach_speed_m_s = 1e9;               // approach at min(this, the motion's velocity)
   bool watchdog_stops_high_level = false;        // halt_live() also stops a running high-level motion
   int rt_priority = 80;                          // SCHED_FIFO priority; 0 asks for a normal thread
   int rt_cpu = -1;                               // CPU to pin the loop to, -1 for none

@@ -31,6 +31,7 @@ struct EngineOptions {
   uint64_t record_retention_bytes = 2ull << 30;  // records kept, newest first, up to this size
   std::size_t max_queued_increments = 256;       // live increments waiting; more: 429 queue_full
   planner::RequestBounds bounds;                 // what one request may ask
+  double approach_speed_m_s = 1e9;               // the approach moves at min(this, the motion's velocity)
   bool watchdog_stops_high_level = false;
   double operator_rtt_s = 0.0;           // round trip of the built-in low-level operator
   std::size_t live_horizon_cycles = 60;  // live samples committed ahead of the loop
@@ -99,6 +100,7 @@ class MotionEngine {
   void push_command(const rt::Command& command);
   void note_estop();
   void release_waiters(PumpOutput& out, bool all);
+  void announce_progress(Active& motion, PumpOutput& out);
 
   arm::RobotConfig robot_;
   arm::Kinematics kinematics_;

@@ -7,6 +7,10 @@
 
 namespace telerobot::control {
 
+// Speed from positions over a centred window of this many cycles: the encoder quantum
+// (about 2 µm at the tool) would otherwise read as mm/s of noise.
+inline constexpr std::size_t kSpeedWindowCycles = 20;
+
 class SummaryAccumulator {
  public:
   // Keeps at most this many cycles (20 minutes at 1 kHz); later cycles count only in the
@@ -17,6 +21,8 @@ class SummaryAccumulator {
 
   // One control cycle of the motion proper (not the approach).
   void add(const Vec3& x_ref, const Vec3& x, const JointArray& q_ref, bool deadline_miss);
+  // One control cycle of the approach: counted apart (its duration and peak speed).
+  void add_approach(const Vec3& x);
 
   // `waypoints` are the sharp corners and leg ends; `corner_deviation` is the planner's.
   MotionSummary finish(planner::Mode mode, MotionStatus status, double planned_duration_s,
@@ -36,10 +42,9 @@ class SummaryAccumulator {
   JointArray q1_{}, q2_{};  // previous two q_ref
   double peak_velocity_ratio_ = 0.0;
   double peak_acceleration_ratio_ = 0.0;
+  std::size_t approach_cycles_ = 0;
+  double approach_peak_speed_ = 0.0;
+  std::vector<Vec3> approach_window_;  // ring of the last kSpeedWindowCycles + 1 points
 };
-
-// Speed from positions over a centred window of this many cycles: the encoder quantum
-// (about 2 µm at the tool) would otherwise read as mm/s of noise.
-inline constexpr std::size_t kSpeedWindowCycles = 20;
 
 }  // namespace telerobot::control

@@ -46,9 +46,12 @@ struct MotionSummary {
   double peak_joint_acceleration_ratio = 0.0;
   uint64_t samples = 0;  // control cycles of the motion
   uint64_t deadline_misses = 0;
-  std::vector<int> increments;  // per leg, low mode only
-  int stops = 0;                // times the arm came to rest inside a leg (low mode)
-  double wait_time_s = 0.0;     // time spent holding between increments (low mode)
+  std::vector<int> increments;           // per leg, low mode only
+  int stops = 0;                         // times the arm came to rest inside a leg (low mode)
+  double wait_time_s = 0.0;              // time spent holding between increments (low mode)
+  double distance_m = 0.0;               // the measured tool path of the motion (a stopped one's is shorter)
+  double approach_duration_s = 0.0;      // the approach to waypoint 1 before the motion (not counted above)
+  double approach_peak_speed_m_s = 0.0;  // its peak measured speed (same window as peak_speed_m_s)
 };
 
 struct MotionInfo {
@@ -60,8 +63,14 @@ struct MotionInfo {
   double planned_duration_s = 0.0;
   double path_length_m = 0.0;
   uint64_t samples = 0;
-  double progress = 0.0;                 // 0..1 of the planned samples executed
+  // 0..1: the share of the motion's samples the loop has executed (low mode from a request:
+  // of its increments done); monotonic, and 1 only once the motion is done.
+  double progress = 0.0;
   std::optional<MotionSummary> summary;  // once it has ended
+  // While it runs: where it goes (approach and motion, at most kPathPoints points of the
+  // planned tool path; low mode from a request: the increments' targets), for every viewer.
+  std::vector<Vec3> path;
+  static constexpr std::size_t kPathPoints = 256;
 };
 
 // What POST /api/v1/plans answers.
@@ -100,10 +109,12 @@ struct StateSnapshot {
 };
 
 struct Event {
-  std::string event;  // motion_started, motion_done, stopped, estop, fault, watchdog, increment_done, reset
+  std::string
+      event;  // motion_started, motion_done, stopped, estop, fault, watchdog, increment_done, reset, progress
   std::optional<std::string> motion_id;
   std::string message;
-  std::optional<uint64_t> seq;  // increment_done
+  std::optional<uint64_t> seq;     // increment_done
+  std::optional<double> progress;  // progress: the running motion's MotionInfo::progress
 };
 
 struct Percentiles {

@@ -23,9 +23,10 @@ Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionReques
                            double max_duration_s = 1e9);
 
 // A joint-space move from rest to rest at `fraction` of the joint limits, every joint
-// arriving together (used for the approach to the first waypoint).
+// arriving together (used for the approach to the first waypoint), and slow enough that the
+// end effector never exceeds `max_speed_m_s` (the motion's assigned speed).
 Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& from, const JointArray& to,
-                           double fraction = 0.5);
+                           double fraction = 0.5, double max_speed_m_s = 1e9);
 
 // The paper's incremental position generator (C2): each leg is cut into
 // n = floor(length / increment) equal increments (at least one), which reproduces the
