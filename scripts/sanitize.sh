@@ -39,9 +39,11 @@ integration() {  # dir suites...
   local failed=0
   for suite in "$@"; do
     log "integration $suite against $dir/bin/telerobotd"
+    rm -f "$dir/server-$suite.log"
     TELEROBOTD="$root/$dir/bin/telerobotd" TELEROBOTCTL="$root/$normal/bin/telerobotctl" TELEROBOT_SOURCE_DIR="$root" \
-      TELEROBOT_SANITIZED=1 node --test "tests/integration/$suite.test.mjs" >"$dir/integration-$suite.log" 2>&1 \
-      || { failed=1; log "FAILED: $suite (log: $dir/integration-$suite.log)"; tail -60 "$dir/integration-$suite.log"; }
+      TELEROBOT_SERVER_LOG="$root/$dir/server-$suite.log" node --test "tests/integration/$suite.test.mjs" >"$dir/integration-$suite.log" 2>&1 \
+      || { failed=1; log "FAILED: $suite (log: $dir/integration-$suite.log)"; tail -60 "$dir/integration-$suite.log"
+        grep -E -A30 "ERROR: |runtime error|WARNING: ThreadSanitizer|SUMMARY: " "$dir/server-$suite.log" | head -80; }
     grep -E "^# (pass|fail) " "$dir/integration-$suite.log" | tr '\n' ' ' >&2; echo >&2
   done
   return $failed

@@ -64,10 +64,10 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment) {
   if (!active_) {
     require_can_start();
     // Validate against a scratch planner first so that a refused first increment opens nothing.
+    check_step(kinematics_.forward(hold_position()), increment);
     planner::LivePlanner probe(kinematics_, limits_, robot_.control_period_s);
     probe.reset(hold_position());
     probe.add(increment.seq, increment.position, increment.velocity_m_s, false);
-    check_step(kinematics_.forward(hold_position()), increment);
     Active& motion = open_motion(planner::Mode::low, increment.policy, PlanResult{});
     motion.live = true;
     motion.live_planner.emplace(kinematics_, limits_, robot_.control_period_s);

@@ -26,9 +26,14 @@ void LivePlanner::reset(const JointArray& q) {
 
 void LivePlanner::add(uint64_t seq, const Vec3& target, double velocity_m_s, bool stop_at_target) {
   const Vec3 from = targets_.empty() ? p_ : targets_.back().point;
+  JointArray q{};
+  // The target itself first: a point far out (1e308) must not reach the step count below.
+  if (kinematics_.inverse_fast(target, q) != arm::IkStatus::ok) {
+    throw Error(ErrorKind::unprocessable, "unreachable_waypoint",
+                "increment " + std::to_string(seq) + ": " + kinematics_.inverse(target).message);
+  }
   const double length = (target - from).norm();
   const auto steps = static_cast<int>(std::ceil(length / 0.001)) + 1;
-  JointArray q{};
   for (int k = 0; k <= steps; ++k) {
     const Vec3 p = from + (target - from) * (static_cast<double>(k) / steps);
     if (kinematics_.inverse_fast(p, q) != arm::IkStatus::ok) {

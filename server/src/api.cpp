@@ -184,7 +184,6 @@ void Api::finish(Call& call, ApiResponse r) noexcept {
   try {
     if (r.content_type.starts_with("application/json") && r.file.empty())
       r.headers.emplace_back("Cache-Control", "no-store");
-    r.authenticated = call.cred.who.has_value();
     metrics_.count_request(r.status);
     metrics_.observe_request_duration(
         call.route_class,
@@ -199,7 +198,8 @@ void Api::finish(Call& call, ApiResponse r) noexcept {
   }
 }
 
-void Api::handle(const ApiRequest& request, Reply reply) noexcept {
+void Api::handle(const ApiRequest& request, Reply reply,
+                 const std::function<void()>& authenticated) noexcept {
   CallPtr call;
   try {
     call = std::make_shared<Call>();
@@ -209,6 +209,7 @@ void Api::handle(const ApiRequest& request, Reply reply) noexcept {
     const std::string_view path = strip_query(call->req.target);
     call->route_class = route_class(path);
     call->cred = identify(call->req);
+    if (call->cred.who && authenticated) authenticated();
     if (auto r = route(call, path)) finish(*call, std::move(*r));
     return;
   } catch (const HttpError& e) {

@@ -46,7 +46,6 @@ struct ApiResponse {
   std::vector<std::pair<std::string, std::string>> headers;
   std::filesystem::path file;          // when set, the body is this file...
   std::optional<uint64_t> file_bytes;  // ...or its first file_bytes bytes
-  bool authenticated = false;          // the request carried valid credentials
 };
 
 class Api {
@@ -61,7 +60,11 @@ class Api {
   void set_own_origins(std::vector<std::string> origins);
   const std::vector<std::string>& allowed_origins() const { return origins_; }
 
-  void handle(const ApiRequest& request, Reply reply) noexcept;
+  // `authenticated` (optional) is called as soon as the request's credentials are found
+  // valid, before the route runs: the connection is then no longer evictable, even while a
+  // slow answer (a plan) is being computed.
+  void handle(const ApiRequest& request, Reply reply,
+              const std::function<void()>& authenticated = {}) noexcept;
   // Authorizes `WS /api/v1/stream`: the principal, or the error to answer instead.
   std::variant<Principal, ApiResponse> authorize_stream(const ApiRequest& request) noexcept;
   // One client→server stream message; the reply to send back (empty for none). Never throws.

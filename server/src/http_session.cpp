@@ -119,14 +119,14 @@ void HttpSession::handle_request() {
   }
   const bool keep_alive = req.keep_alive();
   // The reply may come from another thread (the planner, the controller): back to our strand.
-  ctx_.api.handle(to_api_request(req, slot_->address()),
-                  [self = shared_from_this(), keep_alive](ApiResponse r) {
-                    auto shared = std::make_shared<ApiResponse>(std::move(r));
-                    net::post(self->stream_.get_executor(), [self, shared, keep_alive] {
-                      if (shared->authenticated) self->slot_->mark_authenticated();
-                      self->send(std::move(*shared), keep_alive);
-                    });
-                  });
+  ctx_.api.handle(
+      to_api_request(req, slot_->address()),
+      [self = shared_from_this(), keep_alive](ApiResponse r) {
+        auto shared = std::make_shared<ApiResponse>(std::move(r));
+        net::post(self->stream_.get_executor(),
+                  [self, shared, keep_alive] { self->send(std::move(*shared), keep_alive); });
+      },
+      [slot = slot_] { slot->mark_authenticated(); });
 }
 
 void HttpSession::upgrade() {

@@ -56,6 +56,8 @@ export async function startServer({ config = {}, env = {}, dir: reuse } = {}) {
   let stdout = '';
   let stderr = '';
   proc.stderr.on('data', (d) => { stderr += d; });
+  // Sanitizer runs keep every server's log (a report goes to stderr): TELEROBOT_SERVER_LOG.
+  if (process.env.TELEROBOT_SERVER_LOG) proc.stderr.on('data', (d) => fs.appendFileSync(process.env.TELEROBOT_SERVER_LOG, d));
   const ready = new Promise((resolve, reject) => {
     proc.stdout.on('data', (d) => {
       stdout += d;
