@@ -281,6 +281,7 @@ json to_json(const MotionInfo& info) {
   json out = {{"id", info.id},
               {"mode", to_string(info.mode)},
               {"status", to_string(info.status)},
+              {"source", info.live ? "live" : "request"},
               {"message", info.message},
               {"planned_duration_s", info.planned_duration_s},
               {"path_length_m", info.path_length_m},
@@ -307,6 +308,7 @@ MotionInfo motion_info_from_json(const json& body) {
                          MotionStatus::stopped, MotionStatus::failed}) {
     if (status == to_string(s)) info.status = s;
   }
+  info.live = body.value("source", "request") == "live";
   info.message = body.value("message", "");
   info.planned_duration_s = body.value("planned_duration_s", 0.0);
   info.path_length_m = body.value("path_length_m", 0.0);

@@ -9,6 +9,7 @@
 #include "telerobot/control/json_io.hpp"
 #include "telerobot/error.hpp"
 #include "telerobot/planner/planners.hpp"
+#include "telerobot/planner/time_scaling.hpp"
 
 namespace telerobot::control {
 namespace {
@@ -99,6 +100,7 @@ PlanResult MotionEngine::plan(const planner::MotionRequest& request, const Joint
     std::vector<planner::LiveSample> samples{{q0, request.waypoints.front()}};
     const auto max_samples = static_cast<std::size_t>(bounds.max_duration_s / robot_.control_period_s);
     while (live.commit(10000, samples) > 0) {
+      planner::check_planning_stopped();
       if (samples.size() > max_samples) {
         throw Error(ErrorKind::unprocessable, "motion_too_long",
                     "the increments would take more than " + std::to_string(bounds.max_duration_s) +

@@ -70,6 +70,7 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment) {
     probe.add(increment.seq, increment.position, increment.velocity_m_s, false);
     Active& motion = open_motion(planner::Mode::low, increment.policy, PlanResult{});
     motion.live = true;
+    motion.info.live = true;
     motion.live_planner.emplace(kinematics_, limits_, robot_.control_period_s);
     motion.live_planner->reset(hold_position());
     motion.waypoints.push_back(kinematics_.forward(hold_position()));

@@ -1,6 +1,7 @@
 #include "telerobot/planner/time_scaling.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -8,6 +9,21 @@
 #include "telerobot/error.hpp"
 
 namespace telerobot::planner {
+
+namespace {
+std::atomic<bool> g_stop_planning{false};
+}  // namespace
+
+void stop_planning() noexcept {
+  g_stop_planning.store(true, std::memory_order_relaxed);
+}
+
+void check_planning_stopped() {
+  if (g_stop_planning.load(std::memory_order_relaxed))
+    throw Error(ErrorKind::unavailable, "shutting_down",
+                "the server is shutting down; the plan was abandoned");
+}
+
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -130,6 +146,7 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
   };
 
   for (std::size_t p = 0; p < pieces.size(); ++p) {
+    check_planning_stopped();
     const PathPiece& piece = pieces[p];
     // On arcs the joint accelerations turn with the curvature vector: at least one grid point
     // every kArcStepRad of turn keeps the constraints between grid points.
@@ -201,6 +218,7 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
   // (entering or leaving an arc) is met on both sides.
   std::vector<double> back(n), x(n);
   for (int repair = 0; repair < 30; ++repair) {
+    check_planning_stopped();
     back[n - 1] = mvc[n - 1];
     for (std::size_t k = n - 1; k-- > 0;) {
       const double ds = grid[k + 1].s - grid[k].s;
@@ -283,7 +301,8 @@ void TimeScaler::sample(const Path& path, const TimedPath& timed, double period_
     out.x.push_back(p);
   };
   double t = t0;
-  for (; t < duration; t += period_s) {
+  for (std::size_t k = 0; t < duration; t += period_s, ++k) {
+    if (k % 8192 == 0) check_planning_stopped();
     double s, s_dot;
     timed.state_at(t, s, s_dot, hint);
     push(s);

@@ -19,6 +19,7 @@
 #include "supervision.hpp"
 #include "telerobot/control/controller.hpp"
 #include "telerobot/control/json_io.hpp"
+#include "telerobot/planner/time_scaling.hpp"
 #include "tls.hpp"
 #include "worker.hpp"
 
@@ -124,8 +125,8 @@ int run(const Flags& flags) {
       });
   LiveWatchdog watchdog(ioc.get_executor(), controller, hub, metrics, config.watchdog_timeout_s);
   watchdog.set_controller_emits_event(true);  // halt_live() announces `watchdog` itself
-  Worker planner(config.limits.planner_threads, config.limits.max_queued_jobs);
-  Api api(config, controller, auth, lock, metrics, hub, watchdog, planner);
+  Worker plan_worker(config.limits.planner_threads, config.limits.max_queued_jobs);
+  Api api(config, controller, auth, lock, metrics, hub, watchdog, plan_worker);
   const std::size_t fds = raise_file_limit(config.limits.max_connections + 128);
   if (fds < config.limits.max_connections + 64)
     spdlog::warn(
@@ -175,7 +176,8 @@ int run(const Flags& flags) {
     listener->stop();
     watchdog.stop();
     stopper = std::thread([&] {
-      planner.stop();  // waits for a plan that is being computed (bounded by RequestBounds)
+      planner::stop_planning();  // a plan being computed ends within milliseconds
+      plan_worker.stop();
       controller.shutdown();
       net::post(ioc, [&] {
         hub.close_all();

@@ -59,6 +59,7 @@ struct MotionInfo {
   planner::Mode mode = planner::Mode::high;
   planner::Policy policy = planner::Policy::move_and_wait;
   MotionStatus status = MotionStatus::queued;
+  bool live = false;    // a live session of a client's increments (jogging), not a request
   std::string message;  // why it stopped or failed
   double planned_duration_s = 0.0;
   double path_length_m = 0.0;

@@ -13,6 +13,12 @@
 
 namespace telerobot::planner {
 
+// Shutdown: every plan being computed, in any thread, ends soon with
+// Error(unavailable, "shutting_down") instead of running to its end. Process-wide, one way.
+void stop_planning() noexcept;
+// Throws that error once stop_planning() was called; the planner's long loops call it.
+void check_planning_stopped();
+
 struct JointLimits {
   JointArray max_velocity{};      // rad/s
   JointArray max_acceleration{};  // rad/s^2
