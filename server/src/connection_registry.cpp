@@ -1,5 +1,7 @@
 #include "connection_registry.hpp"
 
+#include <algorithm>
+
 namespace telerobot::server {
 
 ConnectionSlot::~ConnectionSlot() {
@@ -36,17 +38,20 @@ std::shared_ptr<ConnectionSlot> ConnectionRegistry::admit(const std::string& add
   return slot;
 }
 
-bool ConnectionRegistry::evict_oldest_unauthenticated() {
+std::size_t ConnectionRegistry::shrink_total(std::size_t total) {
   std::vector<std::function<void()>> evictions;
   {
     std::lock_guard lock(mutex_);
-    ConnectionSlot* victim = oldest_unauthenticated(nullptr);
-    if (!victim) return false;
-    take_out(*victim, evictions);
+    total_ = std::max<std::size_t>(1, std::min(total_, total));
+    while (slots_.size() > total_) {
+      ConnectionSlot* victim = oldest_unauthenticated(nullptr);
+      if (!victim) break;
+      take_out(*victim, evictions);
+    }
   }
   for (auto& evict : evictions)
     if (evict) evict();
-  return true;
+  return evictions.size();
 }
 
 ConnectionSlot* ConnectionRegistry::oldest_unauthenticated(const std::string* address) const {

@@ -52,9 +52,11 @@ class ConnectionRegistry {
   // A slot for a new connection from `address`, evicting older unauthenticated connections
   // as needed; nullptr when the connection must be refused.
   std::shared_ptr<ConnectionSlot> admit(const std::string& address);
-  // Frees room at once (out of file descriptors): evicts the oldest unauthenticated
-  // connection; false when there is none.
-  bool evict_oldest_unauthenticated();
+  // Out of file descriptors: lowers the cap on all connections to `total` (never raised
+  // again: the descriptor limit does not grow by itself) and evicts unauthenticated
+  // connections, oldest first, until the open ones fit it or none is left. Returns how many
+  // it evicted.
+  std::size_t shrink_total(std::size_t total);
 
   std::size_t open() const;
   std::size_t open_from(const std::string& address) const;

@@ -53,14 +53,20 @@ void Listener::do_accept() {
 
 void Listener::back_off() {
   // Out of descriptors: the pending connection stays in the backlog, so accepting again at
-  // once would spin. Free the oldest unauthenticated connection and wait a moment.
+  // once would spin. The cap on connections comes down to what the descriptors allow (less
+  // a few for files and new sockets), which frees unauthenticated ones now and makes each
+  // later accept evict the oldest of them, so that a flood drains at accept speed and a
+  // valid operator behind it gets in; then wait a moment for the descriptors to close.
   ++ctx_.metrics.accept_backoffs;
+  const std::size_t open = ctx_.connections.open();
+  const std::size_t fit = open > 8 ? open - 8 : 1;
   if (!warned_fds_) {
-    spdlog::warn("accept: out of file descriptors; evicting unauthenticated connections and backing off");
+    spdlog::warn("accept: out of file descriptors with {} connections open; at most {} from now on", open,
+                 fit);
     warned_fds_ = true;
   }
-  ctx_.connections.evict_oldest_unauthenticated();
-  backoff_.expires_after(std::chrono::milliseconds(50));
+  ctx_.connections.shrink_total(fit);
+  backoff_.expires_after(std::chrono::milliseconds(10));
   backoff_.async_wait([self = shared_from_this()](boost::system::error_code ec) {
     if (!ec && self->acceptor_.is_open()) self->do_accept();
   });

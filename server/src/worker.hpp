@@ -17,7 +17,7 @@ class Worker {
   using Job = std::function<void()>;
   // `threads` 0 runs every job inline in submit() (lockstep tests and fuzzing). `nice` is
   // added to each worker thread's nice value (Linux: per thread).
-  Worker(int threads, std::size_t max_queued, int nice = 10);
+  Worker(int threads, std::size_t max_queued, int nice = 5);
   ~Worker();  // stop()
   Worker(const Worker&) = delete;
   Worker& operator=(const Worker&) = delete;

@@ -5,6 +5,7 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import net from 'node:net';
 import { once } from 'node:events';
+import { execFileSync } from 'node:child_process';
 import { startServer, api, openStream, heavyRequest, TOKENS, sleep } from './lib/server.mjs';
 
 let s;
@@ -48,7 +49,8 @@ test('E-STOP within 250 ms after failed logins, with 150 idle connections, durin
   // Three heavy plans (about a second each), one from each operator identity.
   const plans = [TOKENS.operator, TOKENS.alice, TOKENS.bob].map((token, k) => {
     const t0 = Date.now();
-    return api(s, 'POST', '/api/v1/plans', { token, body: heavyRequest(1000, k + 1) }).then((r) => ({ status: r.status, ms: Date.now() - t0 }));
+    return api(s, 'POST', '/api/v1/plans', { token, body: heavyRequest(1000, k + 1), timeoutMs: 120000 })
+      .then((r) => ({ status: r.status, ms: Date.now() - t0 }));
   });
   await sleep(150);  // the first is being computed, the others wait in the planner's queue
 
@@ -97,4 +99,29 @@ test('observers may not E-STOP over the stream; an estop while in estop is answe
   assert.equal(op.messages.filter((m) => m.event === 'estop').length, before + 1, 'a second estop is acknowledged too');
   await reset();
   ob.close(); op.close();
+});
+
+test('out of file descriptors the server backs off, frees unauthenticated sockets and still answers E-STOP', async () => {
+  // Leave the server only a few spare descriptors (it holds about twenty of its own).
+  const fds = (await import('node:fs')).readdirSync(`/proc/${s.proc.pid}/fd`).length;
+  const limit = fds + 8;
+  execFileSync('prlimit', ['--pid', String(s.proc.pid), `--nofile=${limit}:``--nofile=${limit}:`]); // the soft limit only
+  const idle = [];
+  for (let i = 0; i < 40; i++) {
+    const c = net.connect(s.port, '127.0.0.1');
+    c.on('error', () => {});
+    idle.push(c);
+  }
+  await sleep(500);
+  const rest = await timedEstop();
+  console.log(`estop with ${limit} descriptors and 40 idle connections: ${rest.r.status} in ${rest.ms.toFixed(1)} ms`);
+  assert.equal(rest.r.status, 200);
+  assert.ok(rest.ms < 250 + 100, `answered in ${rest.ms} ms (a 50 ms back-off at most twice)`);
+  const metrics = (await api(s, 'GET', '/metrics', { token: TOKENS.observer })).body;
+  const backoffs = Number(metrics.match(/^telerobot_accept_backoffs_total (\d+)/m)[1]);
+  console.log(`accept back-offs: ${backoffs}`);
+  assert.ok(backoffs > 0, 'the limit was reached');
+  for (const c of idle) c.destroy();
+  execFileSync('prlimit', ['--pid', String(s.proc.pid), '--nofile=2048:']);
+  await reset();
 });

@@ -1,7 +1,13 @@
-// Errors are shown twice: next to what caused them (a field-error element) and in the banner.
+// Errors are shown twice: next to what caused them (a field-error element) and in the banner, in
+// words for people (words.js). The server's code goes to the event log.
+
+import { human, technical } from './words.js';
 
 let banner = null;
 let banner_text = null;
+let banner_at = 0;
+let log = null;                 // (context, err) -> void, set by the console
+const shown = new Map();        // field-error element -> Date.now() when its text was set
 
 export function init_errors() {
   banner = document.querySelector('[data-testid=error-banner]');
@@ -9,26 +15,37 @@ export function init_errors() {
   banner.querySelector('.error-dismiss').addEventListener('click', () => { banner.hidden = true; });
 }
 
-/** Text for an ApiError or any Error: the server's message first, its code after. */
-export function describe(err) {
-  if (err && err.code && err.message) return err.message + ' (' + err.code + (err.status ? ', ' + err.status : '') + ')';
-  return String(err && err.message ? err.message : err);
-}
+export function set_error_log(fn) { log = fn; }
+
+/** Text for an ApiError or any Error, for people. */
+export function describe(err) { return human(err); }
 
 /** Show err next to `where` (an element) and in the banner, with `context` naming the action. */
 export function show_error(where, context, err) {
-  const text = describe(err);
-  if (where) where.textContent = text;
+  const text = human(err);
+  if (where) {
+    where.textContent = text;
+    where.title = technical(err);
+    shown.set(where, Date.now());
+  }
   if (banner) {
     banner_text.textContent = context + ': ' + text;
     banner.hidden = false;
+    banner_at = Date.now();
   }
+  log?.(context, err);
 }
 
 export function clear_error(where) {
-  if (where) where.textContent = '';
+  if (where) { where.textContent = ''; where.removeAttribute('title'); shown.delete(where); }
 }
 
 export function hide_banner() {
   if (banner) banner.hidden = true;
+}
+
+/** Clears every error shown since `ms` (Date.now() time), e.g. those an E-STOP caused. */
+export function clear_errors_since(ms) {
+  for (const [el, at] of [...shown]) if (at >= ms) clear_error(el);
+  if (banner && banner_at >= ms) banner.hidden = true;
 }

@@ -1,21 +1,20 @@
-// The WebSocket stream: telemetry and events in, increments and heartbeats out.
-// Reconnects with backoff; the cookie authenticates the upgrade (same origin).
+// The WebSocket stream: telemetry and events in, increments and heartbeats out. The cookie
+// authenticates the upgrade (same origin). It does not reconnect by itself: link.js decides when
+// (with backoff, after checking that the server answers and the session still holds).
 
 export class Stream {
   /**
-   * handlers: on_state(state), on_telemetry(msg), on_event(msg), on_dropped(count),
-   * on_gap(missing), on_reply(msg) for ack/error.
+   * handlers: on_state(state), on_closed(), on_telemetry(msg), on_event(msg), on_dropped(count),
+   * on_gap(missing), on_reply(msg) for ack/error, on_hello(msg).
    */
   constructor(handlers) {
     this.h = handlers;
     this.ws = null;
     this.state = 'offline';
     this.rate_hz = 50;
-    this.retry_ms = 500;
-    this.want_open = false;
     this.last_seq = null;
-    this.timer = null;
     this.messages = 0;
+    this.last_message_ms = 0;  // performance.now() of the last message
   }
 
   url() {
@@ -24,37 +23,44 @@ export class Stream {
   }
 
   open() {
-    this.want_open = true;
     if (this.ws) return;
     this.set_state(this.messages ? 'reconnecting' : 'connecting');
     let ws;
-    try { ws = new WebSocket(this.url()); } catch { this.schedule(); return; }
+    try { ws = new WebSocket(this.url()); } catch { this.set_state('offline'); this.h.on_closed?.(); return; }
     this.ws = ws;
     ws.onopen = () => {
-      this.retry_ms = 500;
       this.last_seq = null;
+      this.last_message_ms = performance.now();
       this.set_state('connected');
       this.subscribe(this.rate_hz);
     };
     ws.onmessage = (ev) => this.dispatch(ev.data);
     ws.onclose = () => {
+      if (this.ws !== ws) return; // an old socket
       this.ws = null;
-      this.set_state(this.want_open ? 'reconnecting' : 'offline');
-      if (this.want_open) this.schedule();
+      this.set_state('offline');
+      this.h.on_closed?.();
     };
-    ws.onerror = () => { /* onclose follows and reconnects */ };
+    ws.onerror = () => { /* onclose follows */ };
   }
 
+  /** Closes on purpose (logout); no on_closed. */
   close() {
-    this.want_open = false;
-    clearTimeout(this.timer);
-    if (this.ws) this.ws.close();
+    const ws = this.ws;
+    this.ws = null;
+    if (ws) { ws.onclose = null; ws.close(); }
+    this.set_state('offline');
   }
 
-  schedule() {
-    clearTimeout(this.timer);
-    this.timer = setTimeout(() => this.open(), this.retry_ms);
-    this.retry_ms = Math.min(this.retry_ms * 2, 5000);
+  /** Gives up on a socket that went quiet (a half-open connection): on_closed follows. */
+  drop() {
+    const ws = this.ws;
+    if (!ws) return;
+    this.ws = null;
+    ws.onclose = null;
+    try { ws.close(); } catch { /* already closing */ }
+    this.set_state('offline');
+    this.h.on_closed?.();
   }
 
   set_state(s) {
@@ -81,6 +87,7 @@ export class Stream {
     let msg;
     try { msg = JSON.parse(text); } catch { return; }
     this.messages++;
+    this.last_message_ms = performance.now();
     switch (msg.type) {
       case 'telemetry':
         if (this.last_seq !== null && msg.seq > this.last_seq + 1) this.h.on_gap?.(msg.seq - this.last_seq - 1);

@@ -31,6 +31,42 @@ function webgl_kind() {
   } catch { return 'none'; }
 }
 
+/** A thin tube along a polyline, or null for fewer than two distinct points. */
+function tube_of(points, radius) {
+  if (points.length < 2) return null;
+  const path = new THREE.CurvePath();
+  for (let i = 1; i < points.length; i++) {
+    const a = new THREE.Vector3(...points[i - 1]), b = new THREE.Vector3(...points[i]);
+    if (a.distanceToSquared(b) > 1e-12) path.add(new THREE.LineCurve3(a, b));
+  }
+  if (!path.curves.length) return null;
+  return new THREE.TubeGeometry(path, Math.min(2000, Math.max(8, points.length * 2)), radius, 6, false);
+}
+
+/** A polyline cut into dashes: on_m drawn, off_m left out, along its length. */
+function dashes(points, on_m, off_m) {
+  const out = [];
+  let cur = [], drawing = true, left = on_m;
+  for (let i = 1; i < points.length; i++) {
+    const a = points[i - 1], b = points[i];
+    const len = Math.hypot(b[0] - a[0], b[1] - a[1], b[2] - a[2]);
+    let s = 0;
+    while (len - s > 1e-9) {
+      const step = Math.min(left, len - s);
+      const f0 = s / len, f1 = (s + step) / len;
+      const p0 = a.map((v, k) => v + (b[k] - v) * f0), p1 = a.map((v, k) => v + (b[k] - v) * f1);
+      if (drawing) { if (!cur.length) cur.push(p0); cur.push(p1); }
+      s += step; left -= step;
+      if (left <= 1e-12) {
+        if (drawing && cur.length > 1) out.push(cur);
+        cur = []; drawing = !drawing; left = drawing ? on_m : off_m;
+      }
+    }
+  }
+  if (drawing && cur.length > 1) out.push(cur);
+  return out;
+}
+
 export class View3D {
   constructor(el, links) {
     this.el = el;
@@ -41,6 +77,7 @@ export class View3D {
     this.last_trail = null;
     el.dataset.trailPoints = '0';
     el.dataset.pathPoints = '0';
+    el.dataset.pathSource = 'none';
     el.dataset.waypoints = '0';
     el.dataset.frames = '0';
     const kind = webgl_kind();
@@ -234,31 +271,55 @@ export class View3D {
     for (const p of points) this.add_trail(p);
   }
 
-  /** The planned path, [[x,y,z]...]; empty to clear. */
-  set_path(points) {
+  /** The path drawn in blue, [[x,y,z]...] (empty to clear), and its approach dashed before it.
+   *  meta: {source: 'plan' | 'running' | 'none', id} says what it is, for the label under the view. */
+  set_path(points, approach = [], meta = { source: points.length ? 'plan' : 'none' }) {
+    this.path_meta = { ...meta, status: meta.source === 'running' ? 'running' : null };
+    this.show_path_label();
     if (!this.ok) return;
     const arr = new Float32Array(Math.max(points.length, 1) * 3);
     points.forEach((p, i) => { arr[3 * i] = p[0]; arr[3 * i + 1] = p[1]; arr[3 * i + 2] = p[2]; });
     this.path_geom.setAttribute('position', new THREE.BufferAttribute(arr, 3));
     this.path_geom.setDrawRange(0, points.length);
     // WebGL draws lines one pixel wide whatever the width: a thin tube makes the plan visible.
-    if (this.path_tube) { this.scene.remove(this.path_tube); this.path_tube.geometry.dispose(); this.path_tube = null; }
-    if (points.length >= 2) {
-      const path = new THREE.CurvePath();
-      for (let i = 1; i < points.length; i++) {
-        const a = new THREE.Vector3(...points[i - 1]), b = new THREE.Vector3(...points[i]);
-        if (a.distanceToSquared(b) > 1e-12) path.add(new THREE.LineCurve3(a, b));
-      }
-      if (path.curves.length) {
-        const tube = new THREE.TubeGeometry(path, Math.min(2000, Math.max(64, points.length * 2)), 0.0025, 6, false);
-        this.path_tube = new THREE.Mesh(tube, this.path_mat);
-        this.path_tube.renderOrder = 10;
-        this.scene.add(this.path_tube);
-      }
-      if (!this.user_moved) this.frame_points(points);
+    for (const m of this.path_meshes ?? []) { this.scene.remove(m); m.geometry.dispose(); }
+    this.path_meshes = [];
+    const tube = tube_of(points, 0.0025);
+    if (tube) this.add_path_mesh(tube, this.path_mat);
+    // The approach (from where the arm is to waypoint 1): dashes of the same tube.
+    for (const dash of dashes(approach, 0.006, 0.004)) {
+      const t = tube_of(dash, 0.0018);
+      if (t) this.add_path_mesh(t, this.approach_mat ??= new THREE.MeshBasicMaterial({ color: 0x7b3fb5, transparent: true, opacity: 0.8, depthTest: false }));
     }
+    const all = approach.length ? [...approach, ...points] : points;
+    if (all.length >= 2 && !this.user_moved) this.frame_points(all);
     this.el.dataset.pathPoints = String(points.length);
+    this.el.dataset.approachPoints = String(approach.length);
+    this.el.dataset.pathSource = this.path_meta.source;
+    this.el.dataset.pathMotion = meta.id ?? '';
     this.dirty = true;
+  }
+
+  add_path_mesh(geometry, material) {
+    const m = new THREE.Mesh(geometry, material);
+    m.renderOrder = 10;
+    this.scene.add(m);
+    this.path_meshes.push(m);
+  }
+
+  /** The running motion whose path is shown has ended. */
+  path_status(id, status) {
+    if (this.path_meta?.source !== 'running' || this.path_meta.id !== id) return;
+    this.path_meta.status = status;
+    this.show_path_label();
+  }
+
+  show_path_label() {
+    const el = document.querySelector('[data-testid="view-path-label"]');
+    if (!el) return;
+    const m = this.path_meta ?? { source: 'none' };
+    el.textContent = m.source === 'plan' ? 'plan preview (not executed)'
+      : m.source === 'running' ? `path of ${m.id}${m.status === 'running' ? ', running' : m.status ? `, ${m.status}` : ''}` : 'no path';
   }
 
   /** Points the camera at the middle of `points` (until the user moves the view). */

@@ -1,6 +1,15 @@
 // The motion request editor: waypoint table, parameters, import and export of motion request files.
+// What it shows is what it sends: the request is read from the fields themselves, an empty or
+// non-numeric cell is refused by name, and numbers outside the server's bounds are refused before
+// they go out. The editor is kept in localStorage across reloads.
+
+import { check_range, show_bounds, FieldError } from './bounds.js';
+
+export { FieldError };
 
 const $ = (id) => document.querySelector(`[data-testid="${id}"]`);
+const STORE_KEY = 'telerobot.editor.v1';
+const AXES = 'xyz';
 
 function num_input(value, label, testid) {
   const i = document.createElement('input');
@@ -17,10 +26,18 @@ function button(text, label, testid, on) {
   return b;
 }
 
+/** The number in a cell, or NaN when it is empty or not a number. */
+function cell_value(inp) {
+  const t = inp.value.trim();
+  return t === '' || !Number.isFinite(Number(t)) ? NaN : Number(t);
+}
+
 export class WaypointEditor {
   constructor({ on_change, get_current_x, on_error, on_ok }) {
     this.points = [];
     this.extra = {};              // fields of an imported file that the editor does not show
+    this.bounds = null;           // request_bounds of GET /api/v1/robot
+    this.robot = null;
     this.on_change = on_change;
     this.get_current_x = get_current_x;
     this.on_error = on_error;     // (where, context, err)
@@ -34,10 +51,12 @@ export class WaypointEditor {
     this.accel = $('accel-input');
     this.err = $('editor-error');
     this.mode.addEventListener('change', () => { this.show_mode(); this.changed(); });
-    for (const el of [this.velocity, this.allowance, this.increment, this.policy, this.accel]) el.addEventListener('change', () => this.changed());
+    for (const el of [this.velocity, this.allowance, this.increment, this.policy, this.accel]) {
+      el.addEventListener('change', () => { el.removeAttribute('aria-invalid'); this.changed(); });
+    }
     $('waypoint-add').addEventListener('click', () => {
       const last = this.points[this.points.length - 1] ?? this.get_current_x() ?? [0.3, 0, 0.3];
-      this.points.push([last[0], last[1], last[2]]);
+      this.points.push(last.map((v) => (Number.isFinite(v) ? v : 0)));
       this.render(this.points.length - 1);
     });
     $('waypoint-add-current').addEventListener('click', () => {
@@ -51,18 +70,25 @@ export class WaypointEditor {
     this.show_mode();
   }
 
+  /** The server's request bounds: shown next to the fields and checked before a request goes out. */
+  set_bounds(bounds, robot) {
+    this.bounds = bounds ?? null;
+    this.robot = robot ?? null;
+    show_bounds(this.bounds, this.robot);
+  }
+
   show_mode() {
     const m = this.mode.value;
     for (const l of document.querySelectorAll('#motion-panel label[data-mode]')) l.hidden = l.dataset.mode !== m;
   }
 
-  changed() { this.on_change?.(this); }
+  changed() { this.save(); this.on_change?.(this); }
 
   set_points(points) { this.points = points.map((p) => [Number(p[0]), Number(p[1]), Number(p[2])]); this.render(); }
 
-  /** Marks the row of waypoint i (for errors that name one), or none with -1. */
-  mark_row(i) {
-    [...this.tbody.rows].forEach((r, k) => r.classList.toggle('bad', k === i));
+  /** Marks the rows of the waypoints in `rows` (0-based; for errors that name them), or none. */
+  mark_rows(rows = []) {
+    [...this.tbody.rows].forEach((r, k) => r.classList.toggle('bad', rows.includes(k)));
   }
 
   render(focus_row = -1) {
@@ -74,13 +100,15 @@ export class WaypointEditor {
       const th = document.createElement('th'); th.scope = 'row'; th.textContent = String(i + 1); tr.appendChild(th);
       for (let k = 0; k < 3; k++) {
         const td = document.createElement('td');
-        const inp = num_input(p[k], `waypoint ${i + 1} ${'xyz'[k]} (m)`, `wp-${'xyz'[k]}-${i}`);
-        inp.addEventListener('change', () => {
-          const v = Number(inp.value);
-          const bad = inp.value.trim() === '' || !Number.isFinite(v);
-          inp.setAttribute('aria-invalid', String(bad));
-          if (!bad) { this.points[i][k] = v; this.changed(); }
-        });
+        const inp = num_input(Number.isFinite(p[k]) ? p[k] : '', `waypoint ${i + 1} ${AXES[k]} (m)`, `wp-${AXES[k]}-${i}`);
+        if (!Number.isFinite(p[k])) inp.setAttribute('aria-invalid', 'true');
+        const sync = () => {
+          const v = cell_value(inp);
+          inp.setAttribute('aria-invalid', String(!Number.isFinite(v)));
+          this.points[i][k] = v; // an empty cell is empty in the request too: refused, never the old value
+        };
+        inp.addEventListener('input', sync);
+        inp.addEventListener('change', () => { sync(); this.changed(); });
         td.appendChild(inp); tr.appendChild(td);
       }
       const td = document.createElement('td'); td.className = 'actions';
@@ -103,36 +131,59 @@ export class WaypointEditor {
     this.tbody.rows[j]?.querySelector(`[data-testid=wp-${d < 0 ? 'up' : 'down'}-${j}]`)?.focus();
   }
 
-  /** The motion request of API.md, or throws an Error saying what is wrong in the editor. */
-  request() {
-    if (this.points.length < 1) throw new Error('Add at least one waypoint.');
-    for (const [i, p] of this.points.entries()) {
-      if (!p.every(Number.isFinite)) throw new Error(`Waypoint ${i + 1} has a coordinate that is not a number.`);
-    }
-    const pos = (el, what) => {
-      const v = Number(el.value);
-      if (!(v > 0)) throw new Error(`${what} must be a positive number.`);
+  /** The waypoints as the cells show them; throws a FieldError naming the first bad cell. */
+  read_points() {
+    const rows = [...this.tbody.rows];
+    return rows.map((tr, i) => [0, 1, 2].map((k) => {
+      const inp = tr.querySelector(`[data-testid=wp-${AXES[k]}-${i}]`);
+      const v = cell_value(inp);
+      if (!Number.isFinite(v)) {
+        const what = inp.value.trim() === '' ? 'is empty' : `is not a number ("${inp.value}")`;
+        throw new FieldError(`Waypoint ${i + 1}, ${AXES[k]} ${what}: enter a position in metres.`, { input: inp, row: i });
+      }
+      this.points[i][k] = v;
       return v;
-    };
+    }));
+  }
+
+  /** The motion request of API.md, or throws a FieldError saying what is wrong in the editor. */
+  request() {
+    const b = this.bounds;
+    const max_wp = b?.max_waypoints ?? 1000;
+    if (this.points.length < 2) throw new FieldError('Add at least two waypoints (the motion goes from the first through the others).');
+    if (this.points.length > max_wp) throw new FieldError(`At most ${max_wp} waypoints: this request has ${this.points.length}.`);
+    const waypoints = this.read_points();
     const mode = this.mode.value;
-    const req = { ...this.extra, mode, waypoints: this.points.map((p) => [...p]), velocity: pos(this.velocity, 'Velocity') };
+    const req = { ...this.extra, mode, waypoints, velocity: check_range(this.velocity, 'Velocity', b?.velocity_m_s, 'm/s') };
     if (mode === 'high') {
-      const a = Number(this.allowance.value);
-      if (!(a >= 0)) throw new Error('Allowance must be zero or a positive number.');
-      req.allowance = a;
+      req.allowance = check_range(this.allowance, 'Allowance', b?.allowance_m, 'm');
       const t = this.accel.value.trim();
-      if (t) {
-        const lim = t.split(/[\s,]+/).filter(Boolean).map(Number);
-        if (!lim.every((v) => v > 0)) throw new Error('Joint acceleration limits must be positive numbers, one a joint.');
-        req.joint_acceleration_limit = lim;
-      } else delete req.joint_acceleration_limit;
+      if (t) req.joint_acceleration_limit = this.read_accel(t);
+      else delete req.joint_acceleration_limit;
       delete req.increment; delete req.policy;
     } else {
-      req.increment = pos(this.increment, 'Increment');
+      req.increment = check_range(this.increment, 'Increment', b?.increment_m, 'm');
       req.policy = this.policy.value;
       delete req.allowance; delete req.joint_acceleration_limit;
     }
     return req;
+  }
+
+  read_accel(text) {
+    const lim = text.split(/[\s,]+/).filter(Boolean).map(Number);
+    const joints = this.robot?.joints ?? [];
+    const bad = (msg) => { this.accel.setAttribute('aria-invalid', 'true'); return new FieldError(msg, { input: this.accel }); };
+    if (!lim.every((v) => v > 0)) throw bad('Accel. limit: give positive numbers in rad/s², one a joint.');
+    if (joints.length && lim.length !== joints.length) throw bad(`Accel. limit: give ${joints.length} numbers, one a joint (got ${lim.length}).`);
+    const frac = this.bounds?.min_acceleration_fraction;
+    joints.forEach((j, i) => {
+      const lo = frac ? frac * j.max_acceleration : 0;
+      if (lim[i] > j.max_acceleration + 1e-12 || lim[i] < lo - 1e-12) {
+        throw bad(`Accel. limit of ${j.name} must be between ${+lo.toFixed(4)} and ${j.max_acceleration} rad/s² (got ${lim[i]}).`);
+      }
+    });
+    this.accel.removeAttribute('aria-invalid');
+    return lim;
   }
 
   /** Fills the editor from a motion request object; throws on a malformed one. */
@@ -153,8 +204,37 @@ export class WaypointEditor {
     if (increment !== undefined) this.increment.value = String(increment);
     if (policy !== undefined) this.policy.value = policy;
     this.accel.value = Array.isArray(joint_acceleration_limit) ? joint_acceleration_limit.join(', ') : '';
+    for (const el of [this.velocity, this.allowance, this.increment, this.accel]) el.removeAttribute('aria-invalid');
     this.show_mode();
     this.set_points(waypoints);
+  }
+
+  // ---- kept across reloads --------------------------------------------------------------------
+
+  save() {
+    const state = {
+      mode: this.mode.value, velocity: this.velocity.value, allowance: this.allowance.value, increment: this.increment.value,
+      policy: this.policy.value, accel: this.accel.value, extra: this.extra,
+      points: this.points.map((p) => p.map((v) => (Number.isFinite(v) ? v : null))),
+    };
+    try { localStorage.setItem(STORE_KEY, JSON.stringify(state)); } catch { /* private mode or full: the editor still works */ }
+  }
+
+  /** Restores the editor of an earlier visit; false when there is none. */
+  restore() {
+    let s;
+    try { s = JSON.parse(localStorage.getItem(STORE_KEY) ?? 'null'); } catch { return false; }
+    if (!s || !Array.isArray(s.points) || !s.points.length) return false;
+    if (s.mode === 'high' || s.mode === 'low') this.mode.value = s.mode;
+    for (const [el, v] of [[this.velocity, s.velocity], [this.allowance, s.allowance], [this.increment, s.increment], [this.accel, s.accel]]) {
+      if (typeof v === 'string') el.value = v;
+    }
+    if (s.policy === 'blend' || s.policy === 'move_and_wait') this.policy.value = s.policy;
+    this.extra = s.extra && typeof s.extra === 'object' && !Array.isArray(s.extra) ? s.extra : {};
+    this.show_mode();
+    this.points = s.points.filter(Array.isArray).map((p) => [0, 1, 2].map((k) => (typeof p[k] === 'number' ? p[k] : NaN)));
+    this.render();
+    return true;
   }
 
   async import_file(input) {

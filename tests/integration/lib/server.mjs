@@ -91,7 +91,7 @@ export async function startServer({ config = {}, env = {}, dir: reuse } = {}) {
 }
 
 // One HTTPS request; resolves {status, headers, body, json}.
-export function api(server, method, p, { token, body, headers = {}, raw } = {}) {
+export function api(server, method, p, { token, body, headers = {}, raw, timeoutMs } = {}) {
   return new Promise((resolve, reject) => {
     const h = { ...headers };
     if (token) h.authorization = `Bearer ${token}`;
@@ -110,6 +110,7 @@ export function api(server, method, p, { token, body, headers = {}, raw } = {}) 
       });
     });
     req.on('error', reject);
+    if (timeoutMs) req.setTimeout(timeoutMs, () => req.destroy(new Error(`${method} ${p}: no answer within ${timeoutMs} ms`)));
     if (data) req.write(data);
     req.end();
   });
