@@ -105,7 +105,7 @@ test('out of file descriptors the server backs off, frees unauthenticated socket
   // Leave the server only a few spare descriptors (it holds about twenty of its own).
   const fds = (await import('node:fs')).readdirSync(`/proc/${s.proc.pid}/fd`).length;
   const limit = fds + 8;
-  execFileSync('prlimit', ['--pid', String(s.proc.pid), `--nofile=${limit}:``--nofile=${limit}:`]); // the soft limit only
+  execFileSync('prlimit', ['--pid', String(s.proc.pid), `--nofile=${limit}:`]); // the soft limit only
   const idle = [];
   for (let i = 0; i < 40; i++) {
     const c = net.connect(s.port, '127.0.0.1');

@@ -145,12 +145,15 @@ export class MotionPanel {
     const count = Math.floor((csv.rows - 1) / stride) + 1;
     const q = [], qr = [], u = [];
     const has_u = Boolean(col('u', 0));
+    // Motion time as in a plan: 0 where the motion proper begins (phase 1), the approach before it.
+    let t0 = 0;
+    if (c.phase) { const k = c.phase.findIndex((v) => v !== 0); if (k > 0) t0 = c.t[k]; }
     const ds = static_dataset(n, (k) => {
       const i = k * stride;
       for (let j = 0; j < n; j++) { q[j] = col('q', j)?.[i] ?? NaN; qr[j] = col('q_ref', j)?.[i] ?? q[j]; u[j] = col('u', j)?.[i] ?? NaN; }
       const x = [c.x[i], c.y[i], c.z[i]];
       const xr = c.x_ref ? [c.x_ref[i], c.y_ref[i], c.z_ref[i]] : x;
-      return { t: c.t[i], q, q_ref: qr, x, x_ref: xr, u: has_u ? u : null };
+      return { t: c.t[i] - t0, q, q_ref: qr, x, x_ref: xr, u: has_u ? u : null };
     }, count, 'record');
     this.app.plots.set_static(ds);
     this.app.show_paused();
