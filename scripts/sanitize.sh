@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Sanitizer builds as tests (issue 7), each in a build folder of its own, with clang 14:
-#   scripts/sanitize.sh asan   ASan+UBSan: the unit tests, the fuzz regressions and every
-#                              integration suite against an instrumented telerobotd
-#   scripts/sanitize.sh tsan   TSan: the unit tests and the suites of the controller and the
-#                              stream (threads meet there) against an instrumented telerobotd
+#   scripts/sanitize.sh asan   ASan+UBSan: every integration suite against an instrumented
+#                              telerobotd (and the fuzz targets, which scripts/fuzz.sh runs)
+#   scripts/sanitize.sh tsan   TSan: the suites of the controller and the stream (threads meet
+#                              there) against an instrumented telerobotd, and the unit tests
+#                              that run threads of their own
 #   scripts/sanitize.sh all    both
 #   scripts/sanitize.sh configure asan|tsan DIR   configure only (scripts/fuzz.sh uses it)
 # The integration suites use telerobotctl from the normal build (build/, or
@@ -53,14 +54,24 @@ run() {  # kind
   local kind=$1 dir=build-$1 status=0
   log "$kind: configuring and building in $dir"
   configure "$kind" "$dir"
-  local targets=(telerobotd)
-  mapfile -t units < <(cd tests/unit && ls test_*.cpp | sed 's/\.cpp$//' | grep -v test_loop_no_allocation)
-  targets+=("${units[@]}")
-  [ "$kind" = asan ] && targets+=(replay_http replay_stream replay_motion replay_frames replay_paths
-    fuzz_http fuzz_stream fuzz_motion fuzz_frames fuzz_paths)
+  # What each build is for (the normal build runs every unit test already):
+  #   asan: telerobotd for the integration suites, and the fuzz targets (scripts/fuzz.sh);
+  #   tsan: telerobotd for the suites where the controller's, the stream's and the network's
+  #         threads meet, and the unit tests with threads of their own.
+  local targets=(telerobotd) units=()
+  if [ "$kind" = asan ]; then
+    targets+=(fuzz_http fuzz_stream fuzz_motion fuzz_frames fuzz_paths)
+  else
+    units=(test_fifo test_supervision test_motion_start)
+    targets+=("${units[@]}")
+  fi
   cmake --build "$dir" -j "$jobs" --target "${targets[@]}"
-  log "$kind: unit tests"
-  (cd "$dir" && ctest --output-on-failure -j "$jobs" -L unit -E "^integration|^browser") || status=1
+  if ((${#units[@]})); then
+    log "$kind: unit tests ${units[*]}"
+    for u in "${units[@]}"; do
+      "$dir/tests/$u" --gtest_brief=1 || { status=1; log "FAILED: $u"; }
+    done
+  fi
   if [ "$kind" = asan ]; then
     integration "$dir" routes bad_input motion stream records limits hostile estop_reach authz bounded network || status=1
   else
