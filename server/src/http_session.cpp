@@ -151,6 +151,9 @@ void HttpSession::upgrade() {
 template <class Message>
 void HttpSession::write(std::shared_ptr<Message> res, bool close) {
   response_ = res;
+  // A deadline of its own: the read's may have run out while a slow answer (a plan) was
+  // computed, and a client that stops reading must not hold the connection forever.
+  beast::get_lowest_layer(stream_).expires_after(secs(ctx_.config.limits.idle_timeout_s));
   http::async_write(stream_, *res, [self = shared_from_this(), close](beast::error_code e, std::size_t n) {
     self->on_write(close, e, n);
   });

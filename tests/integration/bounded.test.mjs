@@ -10,7 +10,8 @@ import { startServer, api, openStream, heavyRequest, TOKENS, sleep } from './lib
 let s;
 before(async () => {
   s = await startServer({ config: {
-    limits: { max_queued_increments: 16, max_queued_jobs: 2 },
+    // A short first-request deadline: a plan's answer comes long after it and must not be cut off.
+    limits: { max_queued_increments: 16, max_queued_jobs: 2, handshake_timeout_s: 0.5 },
     records: { retention: 50, retention_bytes: 600000 },
   } });
 });
@@ -58,6 +59,7 @@ test('the planner\'s queue is bounded: beyond it a plan is answered busy (503) w
   const codes = results.map((r) => r.status);
   console.log(`five heavy plans at once with one planner thread and a queue of 2: ${codes.join(', ')}`);
   assert.ok(codes.filter((c) => c === 200).length >= 2, "the queue takes two (three once the first has started)");
+  for (const r of results.filter((x) => x.status === 200)) assert.ok(r.json.preview.x.length > 100, 'the whole answer arrived');
   const busy = results.filter((r) => r.status === 503);
   assert.ok(busy.length >= 1, 'at least one is refused');
   assert.equal(busy[0].json.error.code, 'busy');

@@ -102,6 +102,8 @@ export function api(server, method, p, { token, body, headers = {}, raw, timeout
     const req = https.request({ host: '127.0.0.1', port: server.port, method, path: p, headers: h, ca: server.ca, agent: false }, (res) => {
       const chunks = [];
       res.on('data', (c) => chunks.push(c));
+      res.on('error', reject);  // the connection closed in the middle of the answer
+      res.on('aborted', () => reject(new Error(`${method} ${p}: the answer was cut off`)));
       res.on('end', () => {
         const text = Buffer.concat(chunks).toString('utf8');
         let json;
