@@ -10,11 +10,15 @@ if(NOT TARGET telerobotd)
   return()
 endif()
 
-add_test(NAME browser_console
-  COMMAND ${TELEROBOT_NODE_EXE} --test ${CMAKE_CURRENT_SOURCE_DIR}/console.test.mjs
-  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-set_tests_properties(browser_console PROPERTIES
-  ENVIRONMENT "TELEROBOTD=$<TARGET_FILE:telerobotd>"
-  TIMEOUT 900
-  LABELS browser
-  RUN_SERIAL TRUE)
+# console: the console's main flows; operator: E-STOP banner, inputs, plots, jog, observers, phone
+# (issue 11); connection: a killed and restarted server (its own telerobotd).
+foreach(name console operator connection)
+  add_test(NAME browser_${name}
+    COMMAND ${TELEROBOT_NODE_EXE} --test ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(browser_${name} PROPERTIES
+    ENVIRONMENT "TELEROBOTD=$<TARGET_FILE:telerobotd>"
+    TIMEOUT 900
+    LABELS browser
+    RUN_SERIAL TRUE)
+endforeach()

@@ -9,6 +9,7 @@ import {
   start_server, launch_browser, open_console, tid, repo_root,
   OPERATOR_TOKEN, OBSERVER_TOKEN, SECOND_OPERATOR_TOKEN,
 } from './harness.mjs';
+import { measured, settle, take_lock, import_request, SHORT_MOTION } from './helpers.mjs';
 
 let server, browser;
 
@@ -36,50 +37,6 @@ async function operator(opts) {
   contexts.push(c.context);
   return c;
 }
-
-/** Measured end-effector position as the page shows it. */
-async function measured(page) {
-  return page.evaluate(() => [...window.telerobot.telemetry.latest.x]);
-}
-
-/** Waits until the arm has come to rest (measured point still for 300 ms). */
-async function settle(page, timeout_ms = 20000) {
-  const t0 = Date.now();
-  let prev = await measured(page);
-  let still_since = Date.now();
-  while (Date.now() - t0 < timeout_ms) {
-    await page.waitForTimeout(100);
-    const x = await measured(page);
-    const moved = Math.hypot(x[0] - prev[0], x[1] - prev[1], x[2] - prev[2]);
-    if (moved > 2e-5) still_since = Date.now();
-    prev = x;
-    const ctl = await page.locator(tid('controller-state')).textContent();
-    if (Date.now() - still_since > 300 && ctl !== 'running' && ctl !== 'stopping') return x;
-  }
-  throw new Error('the arm did not come to rest');
-}
-
-async function take_lock(page) {
-  if ((await page.locator(tid('lock-holder')).getAttribute('data-mine')) === 'true') return;
-  await page.locator(tid('lock-take')).click();
-  await page.locator(`${tid('lock-holder')}[data-mine=true]`).waitFor({ timeout: 5000 });
-}
-
-/** Imports a motion request file through the <input type=file> and waits until the editor has read it. */
-async function import_request(page, req, name = 'motion.json') {
-  const input = page.locator(tid('import-file'));
-  const n = Number((await input.getAttribute('data-imports')) ?? 0);
-  await input.setInputFiles({ name, mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(req)) });
-  await page.locator(`${tid('import-file')}[data-imports="${n + 1}"]`).waitFor({ state: 'attached', timeout: 5000 });
-}
-
-// A short triangle in front of the home pose, reachable, about 0.13 m long.
-const SHORT_MOTION = {
-  mode: 'high',
-  waypoints: [[0.30, 0.0, 0.34], [0.30, 0.04, 0.31], [0.27, 0.0, 0.31], [0.30, 0.0, 0.34]],
-  velocity: 0.05,
-  allowance: 0.002,
-};
 
 it('the printed console URL logs in by itself and the token leaves the address bar', async () => {
   const { page, errors } = await operator();
@@ -353,20 +310,28 @@ it('labelled controls; STOP and E-STOP stay on screen on a tablet; plots pause a
   assert.notEqual(await page.evaluate(() => window.telerobot.plots.drawn.version), drawn, 'resumed plots follow the stream');
 });
 
-it('an unreachable waypoint: the server message is shown next to Plan and in the banner', async () => {
+it('an unreachable waypoint: the server message, worded for people, next to Plan and in the banner; its row marked; the code in the log', async () => {
   const { page } = await operator();
-  const req = { mode: 'high', waypoints: [[0.30, 0.0, 0.34], [1.5, 0.0, 0.3]], velocity: 0.05, allowance: 0.002 };
+  const req = { mode: 'high', waypoints: [[0.30, 0.0, 0.34], [0.30, 0.02, 0.34], [1.5, 0.0, 0.3]], velocity: 0.05, allowance: 0.002 };
   await import_request(page, req, 'unreachable.json');
   const expected = await page.evaluate(async (body) => {
     const r = await fetch('/api/v1/plans', { method: 'POST', credentials: 'same-origin', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
     return { status: r.status, body: await r.json() };
   }, req);
   assert.ok(expected.status >= 400, `the server refuses the plan (${expected.status})`);
-  const message = expected.body.error.message;
+  const { message, code } = expected.body.error;
+  assert.match(message, /waypoint 3/, 'the server names the waypoint');
   await page.locator(tid('plan-button')).click();
   await page.locator(tid('motion-error')).filter({ hasText: message }).waitFor({ timeout: 10000 });
+  const shown = await page.locator(tid('motion-error')).textContent();
+  assert.match(shown, /^Waypoint 3/, `a sentence for people: ${shown}`);
+  assert.ok(!shown.includes(code), 'the code is not in the sentence');
   assert.ok(await page.locator(tid('error-banner')).isVisible());
-  assert.ok((await page.locator(tid('error-banner')).textContent()).includes(message));
+  assert.ok((await page.locator(tid('error-banner')).textContent()).toLowerCase().includes(message.toLowerCase()));
+  const marked = await page.locator(`${tid('waypoints-table')} tbody tr`).evaluateAll((rows) => rows.map((r) => r.classList.contains('bad')));
+  assert.deepEqual(marked, [false, false, true], 'the row of waypoint 3 is marked');
+  await page.locator(tid('event-log')).filter({ hasText: code }).waitFor({ timeout: 2000 });
+  assert.equal(await page.locator(tid('plan-info')).getAttribute('data-state'), 'failed', 'no "Planned" left from before');
 });
 
 it('a low-mode motion file (blend, 3 waypoints) imports, runs, and shows its increments per leg in the history', async () => {

@@ -1,4 +1,4 @@
-// Test harness: starts a real telerobotd on an OS-chosen port with a fresh data dir, and
+// Test harness: starts a real telerobotd (on an OS-chosen port with a fresh data dir, or again where it was), and
 // Debian's Chromium through playwright-core. Used by console.test.mjs and perf.mjs.
 
 import { spawn } from 'node:child_process';
@@ -29,13 +29,15 @@ export function find_server() {
 }
 
 /**
- * Starts telerobotd. Resolves {url, port, stop(), data_dir, logs()} once it prints
+ * Starts telerobotd. Resolves {url, port, stop(), kill(), data_dir, logs()} once it prints
  * "listening on https://ADDR:PORT". A second operator identity ("bob") comes from a token file.
+ * `port` (default 0: the OS chooses) and `data_dir` (default: a fresh one) let a test start the
+ * server again where it was, as after a crash: same address, same records, no sessions.
  */
-export async function start_server({ timeout_ms = 30000, extra_config = {} } = {}) {
+export async function start_server({ timeout_ms = 30000, extra_config = {}, port = 0, data_dir: dir = null } = {}) {
   const bin = find_server();
   if (!bin) throw new Error('telerobotd not found: build it (build/bin/telerobotd) or set TELEROBOTD');
-  const data_dir = mkdtempSync(path.join(tmpdir(), 'telerobot-browser-'));
+  const data_dir = dir ?? mkdtempSync(path.join(tmpdir(), 'telerobot-browser-'));
   const token_file = path.join(data_dir, 'tokens.json');
   writeFileSync(token_file, JSON.stringify({ tokens: [{ identity: 'bob', role: 'operator', token: SECOND_OPERATOR_TOKEN }] }));
   // Absolute paths, so the config means the same whatever directory it is resolved against.
@@ -45,7 +47,7 @@ export async function start_server({ timeout_ms = 30000, extra_config = {} } = {
     auth: { token_file },
     ...extra_config,
   }, null, 2));
-  const args = ['--config', config_file, '--port', '0', '--data-dir', data_dir];
+  const args = ['--config', config_file, '--port', String(port), '--data-dir', data_dir];
   const env = { ...process.env, TELEROBOT_OPERATOR_TOKEN: OPERATOR_TOKEN, TELEROBOT_OBSERVER_TOKEN: OBSERVER_TOKEN };
   const child = spawn(bin, args, { cwd: repo_root, env, stdio: ['ignore', 'pipe', 'pipe'] });
   let out = '', err = '';
@@ -61,17 +63,25 @@ export async function start_server({ timeout_ms = 30000, extra_config = {} } = {
   });
   child.removeAllListeners('exit');
   return {
-    url, data_dir, child,
+    url, data_dir, child, port: Number(new URL(url).port),
     logs: () => out + err,
-    async stop() {
-      if (child.exitCode === null) {
+    /** SIGKILL, as a crash: no goodbye to the clients; the data directory stays for a restart. */
+    async kill() {
+      if (child.exitCode !== null || child.signalCode !== null) return;
+      const gone = new Promise((r) => child.once('exit', r));
+      child.kill('SIGKILL');
+      await gone;
+    },
+    /** SIGTERM (SIGKILL after 5 s); `keep_data` leaves the data directory for a restart. */
+    async stop({ keep_data = false } = {}) {
+      if (child.exitCode === null && child.signalCode === null) {
         const gone = new Promise((r) => child.once('exit', r));
         child.kill('SIGTERM');
         const t = setTimeout(() => child.kill('SIGKILL'), 5000);
         await gone;
         clearTimeout(t);
       }
-      rmSync(data_dir, { recursive: true, force: true });
+      if (!keep_data) rmSync(data_dir, { recursive: true, force: true });
     },
   };
 }

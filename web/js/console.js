@@ -1,9 +1,14 @@
-// The console once logged in: status, lock, motion, jog, plots, 3D view, history.
-// Message handlers only store data; one requestAnimationFrame loop draws.
+// The console once logged in: status, lock, motion, jog, plots, 3D view, history. It wires the
+// parts together; message handlers only store data, and one requestAnimationFrame loop draws.
+// What it shows is live or marked stale (link.js); commands are enabled only when they can work (gate.js).
 
 import { api, get_text } from './api.js';
-import { show_error, clear_error, hide_banner } from './errors.js';
+import { show_error, clear_error, hide_banner, set_error_log } from './errors.js';
+import { technical, clock, clock_ms } from './words.js';
 import { Stream } from './stream.js';
+import { Link } from './link.js';
+import { Lock } from './lock.js';
+import { Safety } from './safety.js';
 import { Telemetry } from './telemetry.js';
 import { Plots } from './plots.js';
 import { View3D } from './view3d.js';
@@ -11,69 +16,86 @@ import { links_of, forward } from './kinematics.js';
 import { WaypointEditor } from './waypoints.js';
 import { Jog } from './jog.js';
 import { History } from './history.js';
-import { bind_keys } from './keys.js';
+import { bind_keys, bind_jog_buttons } from './keys.js';
 import { MotionPanel } from './motion.js';
+import { Running } from './running.js';
+import { update_controls, why_not_command } from './gate.js';
+import { jog_params } from './bounds.js';
 
 const $ = (id) => document.querySelector(`[data-testid="${id}"]`);
-const LEASE_S = 30;
 const READOUT_MS = 100;
-const ESTOP_STREAM_WAIT_MS = 250;  // then E-STOP goes by POST too
+const LOG_CAP = 40;
 
-function fmt_m(v) { return Number.isFinite(v) ? v.toFixed(4) : '–'; }
+function fmt_m(v) { return Number.isFinite(v) ? `${v.toFixed(4)} m` : '–'; }
+function fmt_rad(v) { return Number.isFinite(v) ? `${v.toFixed(4)} rad (${(v * 180 / Math.PI).toFixed(1)}°)` : '–'; }
 
 export class Console {
-  constructor(session) {
+  /** session: {role, identity}; on_logged_out(reason) when the session ends; need_login(what) while logged out. */
+  constructor(session, { on_logged_out, need_login } = {}) {
     this.role = session.role;
     this.identity = session.identity;
     this.controller = 'unknown';
-    this.lock = { holder: null, expires_in_s: 0 };
     this.rtts = [];
     this.dropped = 0;
     this.gaps = 0;
     this.readout_ms = 0;
     this.shown_version = -1;
     this.frames = 0;
+    this.planning = false;
+    this.on_logged_out = on_logged_out;
+    this.need_login = need_login ?? (() => {});
   }
 
   async start() {
-    this.show_role();
     const params = new URLSearchParams(location.search);
     this.robot = await api.robot().catch((e) => { show_error($('motion-error'), 'Robot description', e); return null; });
     const n = this.robot?.joints?.length || 3;
     this.links = links_of(this.robot);
     this.joint_names = (this.robot?.joints ?? []).map((j) => j.name);
+    this.bounds = this.robot?.request_bounds ?? null;
     this.telemetry = new Telemetry(n);
     this.live = { ring: this.telemetry.ring, label: 'live' };
     this.view = new View3D($('view-3d'), this.links);
-    this.plots = new Plots({ joints: $('plot-joints'), cartesian: $('plot-cartesian'), speed: $('plot-speed'), error: $('plot-error') },
-      this.telemetry.L, this.joint_names, { on_user_zoom: () => this.show_paused() });
+    this.view.set_path([], [], { source: 'none' });
+    this.plots = new Plots({ joints: $('plot-joints'), cartesian: $('plot-cartesian'), speed: $('plot-speed'), error: $('plot-error'), signal: $('plot-signal-chart') },
+      this.telemetry.L, this.joint_names, { on_user_zoom: () => this.show_paused(), on_clip: (peak) => this.show_clip(peak) });
     this.build_joint_readout(n);
-
-    this.editor = new WaypointEditor({
-      on_change: (ed) => this.view.set_waypoints(ed.points),
-      get_current_x: () => this.measured_x(),
-      on_error: (where, ctx, e) => show_error(where, ctx, e),
-      on_ok: () => hide_banner(),
-    });
-    this.editor.set_points(this.default_points());
+    set_error_log((context, err) => this.log_line('error', `${context}: ${technical(err)}`));
 
     this.stream = new Stream({
-      on_state: (s) => this.set_link(s),
+      on_state: () => this.link?.stream_state(),
+      on_closed: () => this.link?.stream_closed(),
       on_telemetry: (m) => this.on_telemetry(m),
       on_event: (m) => this.on_event(m),
       on_dropped: (k) => { this.dropped += k; $('dropped').textContent = `dropped: ${this.dropped}`; },
       on_gap: (k) => { this.gaps += k; },
       on_reply: (m) => {
-        if (m.type === 'error' && !this.jog.pending.has(m.seq)) show_error(null, 'Stream', m.error ?? new Error('the server refused a message'));
-        else this.jog.on_reply(m);
+        if (this.jog.on_reply(m)) return;
+        if (m.type === 'error') show_error(null, 'Stream', m.error ?? new Error('the server refused a message'));
       },
       on_hello: (m) => {
         if (m.identity) this.identity = m.identity;
         if (m.role) this.role = m.role;
         this.show_role();
-        if (m.lock) { this.lock = { holder: m.lock.holder ?? null, expires_in_s: m.lock.expires_in_s ?? 0 }; this.show_lock(); }
+        if (m.lock) this.lock.set(m.lock.holder, m.lock.expires_in_s);
       },
     });
+    this.link = new Link({ stream: this.stream, on_change: () => this.on_link(), on_logged_out: () => this.logged_out() });
+    this.lock = new Lock(this);
+    this.safety = new Safety(this);
+    this.running = new Running(this);
+    this.running.render();
+    this.show_role();
+
+    this.editor = new WaypointEditor({
+      on_change: (ed) => { this.show_waypoints(ed); this.motions?.edited(); },
+      get_current_x: () => this.measured_x(),
+      on_error: (where, ctx, e) => show_error(where, ctx, e),
+      on_ok: () => hide_banner(),
+    });
+    this.editor.set_bounds(this.bounds, this.robot);
+    if (!this.editor.restore()) this.editor.set_points(this.default_points());
+
     const rate = Number(params.get('rate'));
     if (rate > 0) {
       const sel = $('telemetry-rate');
@@ -85,12 +107,13 @@ export class Console {
     this.jog = new Jog({
       stream: this.stream, api,
       get_measured_x: () => this.measured_x(),
-      can_command: () => this.why_not_command(),
+      can_command: () => this.why_not_jog(),
       ensure_lock: () => this.ensure_lock(),
-      is_moving: () => this.controller === 'running' || this.controller === 'stopping',
+      stop: () => api.stop(),
+      params: () => jog_params(this.bounds),
       on_error: (e) => show_error($('jog-error'), 'Jog', e),
       on_ok: () => clear_error($('jog-error')),
-      on_target: (t) => { $('jog-target').textContent = t.map(fmt_m).join(', '); },
+      on_target: (t) => { $('jog-target').textContent = t ? `${t.map((v) => v.toFixed(4)).join(', ')} m` : '–'; },
       on_gamepad: (name) => { $('gamepad-state').textContent = 'Gamepad: ' + (name || 'none'); },
       on_stop: () => this.stop(),
       on_estop: () => this.estop(),
@@ -99,7 +122,7 @@ export class Console {
     this.history = new History({
       api: { ...api, get_text }, tbody: $('motion-list').querySelector('tbody'),
       on_error: (where, ctx, e) => show_error(where, ctx, e),
-      on_open: (id, csv) => this.motions.open_record(id, csv), err_el: $('history-error'),
+      on_open: (id, csv) => this.motions.open_record(id, csv), err_el: $('history-error'), filter_el: $('history-filter'),
     });
 
     this.motions = new MotionPanel(this);
@@ -134,6 +157,13 @@ export class Console {
     }
   }
 
+  /** The editor's waypoints in 3D, unless they are not what matters: an observer's own editor, or
+   *  any editor while a motion runs (its path is drawn instead, whoever started it). */
+  show_waypoints(ed = this.editor) {
+    const hide = this.role === 'observer' || (this.running?.status === 'running' && this.view.path_meta?.source === 'running');
+    this.view.set_waypoints(hide ? [] : ed.points.filter((p) => p.every(Number.isFinite)));
+  }
+
   // ---- state ----------------------------------------------------------------------------------
 
   measured_x() {
@@ -142,57 +172,38 @@ export class Console {
     return this.state_x ?? null;
   }
 
-  is_my_lock() {
-    return this.lock.holder !== null && this.identity !== null && this.lock.holder === this.identity;
+  is_my_lock() { return this.lock.mine; }
+  why_not_command() { return why_not_command(this); }
+  update_controls() { if (this.link && this.lock) update_controls(this); }
+
+  why_not_jog() {
+    const why = this.why_not_command();
+    if (why) return why;
+    const r = this.running;
+    return r.status === 'running' && r.source === 'request' ? `Motion ${r.id} is running: wait for it, or press STOP.` : null;
   }
 
-  /** Why this page may not command now, or null when it may. */
-  why_not_command() {
-    if (this.role === 'observer') return 'You are logged in as an observer: observers see everything and command nothing.';
-    const h = this.lock.holder;
-    if (h !== null && this.identity !== null && h !== this.identity) return `The operator lock is held by ${h}.`;
-    return null;
-  }
-
-  async ensure_lock() {
-    if (this.is_my_lock() && this.lock.expires_in_s > 5) return;
-    await this.take_lock();
-  }
-
-  async take_lock() {
-    const res = await api.take_lock(LEASE_S);
-    this.identity = res.holder ?? this.identity;
-    this.lock = { holder: res.holder ?? this.identity, expires_in_s: res.expires_in_s ?? LEASE_S };
-    this.show_lock();
-  }
+  ensure_lock() { return this.lock.ensure(); }
+  take_lock() { return this.lock.take(); }
 
   async poll_state() {
+    if (this.link.logged_out || !this.stream.ws) return; // the link probes by itself while the stream is down
     try {
       const st = await api.state();
-      this.set_controller(st.controller);
+      this.link.rest_answered();
       if (Array.isArray(st.x)) this.state_x = st.x;
-      if (st.lock) this.lock = { holder: st.lock.holder ?? null, expires_in_s: st.lock.expires_in_s ?? 0 };
-      this.show_lock();
-      // The console keeps the lease while it holds the lock; Release gives it back.
-      if (this.is_my_lock() && this.lock.expires_in_s < LEASE_S / 2 && !this.renewing) {
-        this.renewing = true;
-        api.take_lock(LEASE_S).catch(() => {}).finally(() => { this.renewing = false; });
-      }
-      if (this.stream.state !== 'connected') this.set_link(this.stream.state);
+      // An answer older than the telemetry already shown (it was asked for before) says nothing new.
+      if (!(Number.isFinite(st.cycle) && st.cycle < this.telemetry.last_cycle)) this.set_controller(st.controller, true);
+      if (st.lock) this.lock.set(st.lock.holder, st.lock.expires_in_s);
+      this.lock.keep();
+      this.running.on_state(st);
     } catch (e) {
-      if (e.status === 401 && !this.logged_out) {
-        // The session ended (expired, or the server restarted): ask for the token again, keep the page.
-        this.logged_out = true;
-        this.set_link('logged out');
-        this.stream.close();
-        show_error(null, 'Session', e);
-        this.on_logged_out?.();
-      }
-      else if (e.status === 0) this.set_link('offline');
+      this.link.rest_failed(e);
     }
   }
 
   async measure_rtt() {
+    if (!this.link.live) { $('rtt').textContent = '–'; return; }
     const t0 = performance.now();
     try {
       await api.health();
@@ -208,14 +219,19 @@ export class Console {
     }
   }
 
+  logged_out() {
+    this.jog.abandon();
+    this.on_logged_out?.('This page\'s session has ended: the server restarted (it keeps sessions in memory) or the session expired.');
+    this.on_link();
+  }
+
   /** After a new login on the same page. */
   resume(session) {
     this.role = session.role;
-    this.identity = session.identity;
-    this.logged_out = false;
+    this.identity = session.identity ?? this.identity;
     this.show_role();
+    this.link.resume();
     this.update_controls();
-    this.stream.open();
     this.poll_state();
     this.history.refresh();
   }
@@ -224,85 +240,80 @@ export class Console {
     const el = $('role');
     el.textContent = this.identity && this.identity !== this.role ? `${this.identity} (${this.role})` : this.role;
     el.dataset.role = this.role;
+    if (this.editor) this.show_waypoints(this.editor);
   }
 
-  set_link(s) {
-    const el = $('connection-state');
-    el.textContent = s; el.dataset.state = s;
+  /** The link changed: what is not live says so, and commands follow. */
+  on_link() {
+    const live = this.link.live;
+    if (!live && this.link.state !== 'connecting') this.jog.abandon();
+    document.body.dataset.stale = String(!live && this.link.state !== 'connecting');
+    for (const b of document.querySelectorAll('[data-stale-badge]')) {
+      b.hidden = live;
+      b.textContent = this.link.since ? `not live since ${this.link.since}` : 'not live';
+    }
+    this.show_controller();
+    this.lock.show();
+    this.update_controls();
   }
 
-  set_controller(c) {
-    if (!c || c === this.controller) return;
+  /** An event or an answer said the controller is now in one of `states`: for a second, samples
+   *  that say otherwise (telemetry still in flight, e.g. "running" after the `estop` event, or the
+   *  controller's own state catching up with the loop's) must not flip it back and forth. */
+  expect_controller(states) { this.expected = { states, until: performance.now() + 1000 }; }
+
+  set_controller(c, sampled = false) {
+    if (!c) return;
+    const ex = this.expected;
+    if (ex) {
+      if (performance.now() > ex.until) this.expected = null;
+      else if (sampled && !ex.states.includes(c)) return; // a sample older than what we know
+    }
+    const changed = c !== this.controller;
     this.controller = c;
+    this.controller_at = Date.now();
+    if (changed) { this.safety.on_controller(c); this.update_controls(); }
+    this.show_controller();
+  }
+
+  show_controller() {
     const el = $('controller-state');
-    el.textContent = c; el.dataset.state = c;
-    this.update_controls();
-  }
-
-  show_lock() {
-    const h = this.lock.holder;
-    const el = $('lock-holder');
-    const mine = this.is_my_lock();
-    el.textContent = h === null ? 'nobody' : `${h}${mine ? ' (you)' : ''} · ${Math.max(0, Math.round(this.lock.expires_in_s))} s`;
-    el.dataset.holder = h ?? '';
-    el.dataset.mine = String(mine);
-    this.update_controls();
-  }
-
-  /** Enables what this page may do now and says why the rest is off. */
-  update_controls() {
-    const observer = this.role === 'observer';
-    const why = this.why_not_command();
-    const held_elsewhere = !observer && why !== null;
-    for (const p of document.querySelectorAll('[data-why]')) { p.textContent = why ?? ''; p.hidden = why === null; }
-    const cmd = ['execute-button', 'jog-x-plus', 'jog-x-minus', 'jog-y-plus', 'jog-y-minus', 'jog-z-plus', 'jog-z-minus'];
-    for (const id of cmd) {
-      const b = $(id);
-      if (b.dataset.title0 === undefined) b.dataset.title0 = b.title;
-      b.disabled = why !== null;
-      b.title = why ?? b.dataset.title0;
-    }
-    // STOP stays available to anyone who may operate: the server decides about the lock.
-    $('plan-button').disabled = observer; // planning needs the operator role too
-    $('stop-button').disabled = observer;
-    $('estop-button').disabled = observer;
-    const resettable = this.controller === 'estop' || this.controller === 'fault';
-    $('reset-button').disabled = observer || !resettable;
-    $('lock-take').disabled = observer || held_elsewhere || this.is_my_lock();
-    $('lock-release').disabled = observer || !this.is_my_lock();
-    for (const id of ['stop-button', 'estop-button', 'lock-take', 'lock-release', 'reset-button']) {
-      const b = $(id);
-      if (b.dataset.title0 === undefined) b.dataset.title0 = b.title;
-      b.title = observer ? why : b.dataset.title0;
-    }
+    const live = this.link.live;
+    const shown = live ? this.controller : 'unknown';
+    if (el.textContent !== shown) { el.textContent = shown; el.dataset.state = shown; }
+    el.title = live ? '' : `Not known: no live connection. Last reported: ${this.controller}${this.controller_at ? ` at ${clock(this.controller_at)}` : ''}.`;
   }
 
   // ---- stream ---------------------------------------------------------------------------------
 
   on_telemetry(msg) {
     this.telemetry.ingest(msg);
+    this.link.telemetry();
     const s = this.telemetry.latest;
     if (!s) return;
-    if (s.controller) this.set_controller(s.controller);
+    if (s.controller) this.set_controller(s.controller, true);
     if (!this.plots.static || this.plots.static.label === 'plan') this.view.add_trail(s.x);
-    const m = this.motions.motion;
-    if (m && m.t0 === null && m.started) m.t0 = s.t;
+  }
+
+  log_line(kind, text) {
+    const ol = $('event-log');
+    const li = document.createElement('li');
+    li.dataset.event = kind;
+    li.textContent = `${clock_ms()} ${text}`;
+    ol.prepend(li);
+    while (ol.childElementCount > LOG_CAP) ol.lastElementChild.remove(); // bounded
   }
 
   log_event(ev) {
-    const ol = $('event-log');
-    const li = document.createElement('li');
-    li.dataset.event = ev.event;
-    const when = new Date().toLocaleTimeString();
-    li.textContent = `${when} ${ev.event}${ev.motion_id ? ' ' + ev.motion_id : ''}${ev.message ? ': ' + ev.message : ''}`;
-    ol.prepend(li);
-    while (ol.childElementCount > 30) ol.lastElementChild.remove(); // bounded
+    this.log_line(ev.event, `${ev.event}${ev.motion_id ? ' ' + ev.motion_id : ''}${ev.message ? ': ' + ev.message : ''}`);
+    this.plots.add_marker(Date.now() / 1000, ev.event);
   }
 
   on_event(ev) {
-    if (ev.event !== 'increment_done') this.log_event(ev);
+    if (ev.event !== 'increment_done' && ev.event !== 'progress') this.log_event(ev);
+    this.safety.on_event(ev);
     this.jog.on_event(ev);
-    this.motions.on_event(ev);
+    this.running.on_event(ev);
     switch (ev.event) {
       case 'motion_started':
         if (this.plots.static) this.to_live();
@@ -313,9 +324,9 @@ export class Console {
         break;
       case 'estop':
       case 'fault':
-        if (ev.event === 'estop') this.estop_confirmed?.();
+        if (ev.event === 'estop') this.safety.confirmed();
+        this.expect_controller([ev.event]);
         this.set_controller(ev.event);
-        if (ev.event === 'fault') show_error($('safety-error'), 'Fault', new Error(ev.message ?? 'The controller reported a fault.'));
         this.history.refresh();
         break;
       case 'watchdog':
@@ -331,36 +342,32 @@ export class Console {
   // ---- commands -------------------------------------------------------------------------------
 
   bind_controls() {
-    $('lock-take').addEventListener('click', async () => {
-      clear_error($('lock-error'));
-      try { await this.take_lock(); } catch (e) { show_error($('lock-error'), 'Take lock', e); }
-      this.poll_state();
-    });
-    $('lock-release').addEventListener('click', async () => {
-      clear_error($('lock-error'));
-      try { await api.release_lock(); this.lock = { holder: null, expires_in_s: 0 }; this.show_lock(); } catch (e) { show_error($('lock-error'), 'Release lock', e); }
-      this.poll_state();
-    });
-    $('stop-button').addEventListener('click', () => this.stop());
-    $('estop-button').addEventListener('click', () => this.estop());
-    $('reset-button').addEventListener('click', () => this.reset());
-    const jog_buttons = { 'jog-x-plus': [0, 1], 'jog-x-minus': [0, -1], 'jog-y-plus': [1, 1], 'jog-y-minus': [1, -1], 'jog-z-plus': [2, 1], 'jog-z-minus': [2, -1] };
-    for (const [id, [axis, sign]] of Object.entries(jog_buttons)) $(id).addEventListener('click', () => this.jog_step(axis, sign));
+    bind_jog_buttons(this, $);
     $('plot-pause').addEventListener('click', () => { this.plots.set_paused(!this.plots.paused); this.show_paused(); });
     $('plot-live').addEventListener('click', () => this.to_live());
     $('plot-window').addEventListener('change', (e) => this.plots.set_window(Number(e.target.value)));
+    $('plot-signal').addEventListener('change', (e) => this.plots.set_signal(e.target.value));
     $('telemetry-rate').addEventListener('change', (e) => this.stream.subscribe(Number(e.target.value)));
     $('view-reset').addEventListener('click', () => this.view.reset_view());
     $('trail-clear').addEventListener('click', () => this.view.clear_trail());
     $('history-refresh').addEventListener('click', () => this.history.refresh());
   }
 
-  jog_step(axis, sign) {
-    const step = Number($('jog-step-input').value);
-    const vel = Number($('jog-velocity-input').value);
-    if (!(step > 0) || !(vel > 0)) { show_error($('jog-error'), 'Jog', new Error('Step and speed must be positive numbers.')); return; }
-    this.jog.step(axis, sign * step, vel);
+  /** A jog key, button or stick went down. */
+  jog_hold_start(key, axis, sign) {
+    if (this.link.logged_out) { this.need_login('Jog'); return; }
+    this.jog.hold_start(key, axis, sign);
   }
+
+  /** One step (a keyboard click on a jog button). */
+  jog_press(axis, sign) {
+    let p;
+    try { p = jog_params(this.bounds); } catch (e) { show_error($('jog-error'), 'Jog', e); return; }
+    this.jog.press(axis, sign * p.step, p.velocity);
+  }
+
+  stop() { return this.safety.stop(); }
+  estop() { return this.safety.estop(); }
 
   show_paused() {
     const b = $('plot-pause');
@@ -368,57 +375,24 @@ export class Console {
     b.textContent = this.plots.paused ? 'Resume' : 'Pause';
   }
 
+  show_clip(peak) {
+    const el = $('speed-clipped');
+    el.hidden = peak === null;
+    if (peak !== null) el.textContent = `(a spike to ${peak.toFixed(3)} m/s is cut off)`;
+  }
+
+  show_timebase(record_id = null) {
+    const el = $('plot-timebase');
+    el.textContent = !this.plots.static ? "Time: this computer's clock, as in the event log; dashed lines mark its events (green: start, blue: done, orange: stop, red: E-STOP)."
+      : `Time: motion time in s from the start of ${record_id ? `motion ${record_id}` : 'the planned motion'}; the approach comes before 0.`;
+  }
+
   to_live() {
     this.plots.set_static(null);
     this.show_paused();
     const el = $('plot-source');
     el.textContent = 'live'; el.dataset.source = 'live';
-  }
-
-  async stop() {
-    const err = $('safety-error');
-    clear_error(err);
-    this.jog.forget();
-    if (this.role === 'observer') { show_error(err, 'STOP', new Error(this.why_not_command())); return; }
-    try {
-      try { await api.stop(); } catch (e) {
-        if (e.status !== 409 || this.lock.holder !== null) throw e;
-        await this.take_lock(); // nobody held the lock: take it and stop
-        await api.stop();
-      }
-    } catch (e) { show_error(err, 'STOP', e); }
-    this.poll_state();
-  }
-
-  async estop() {
-    const err = $('safety-error');
-    clear_error(err);
-    this.jog.forget();
-    this.estop_sent_ms = performance.now();
-    if (this.role === 'observer') { show_error(err, 'E-STOP', new Error(this.why_not_command())); return; }
-    // Over the open stream first: no new connection, no TLS handshake on the way to the
-    // loop. Should the `estop` event not come back at once, POST it as well.
-    if (this.stream.send({ type: 'estop' })) {
-      const confirmed = await new Promise((resolve) => {
-        const timer = setTimeout(() => { this.estop_confirmed = null; resolve(false); }, ESTOP_STREAM_WAIT_MS);
-        this.estop_confirmed = () => { clearTimeout(timer); this.estop_confirmed = null; resolve(true); };
-      });
-      if (confirmed) { document.body.dataset.estopVia = 'stream'; this.set_controller('estop'); this.poll_state(); return; }
-    }
-    try {
-      const res = await api.estop();
-      document.body.dataset.estopVia = 'post';
-      this.estop_cycle = res?.requested_at_cycle;
-      this.set_controller('estop');
-    } catch (e) { show_error(err, 'E-STOP', e); }
-    this.poll_state();
-  }
-
-  async reset() {
-    const err = $('safety-error');
-    clear_error(err);
-    try { await this.ensure_lock(); await api.reset(); hide_banner(); } catch (e) { show_error(err, 'Reset', e); }
-    this.poll_state();
+    this.show_timebase();
   }
 
   // ---- drawing --------------------------------------------------------------------------------
@@ -426,7 +400,7 @@ export class Console {
   frame(now) {
     requestAnimationFrame((t) => this.frame(t));
     this.frames++;
-    this.jog.poll_gamepad(Number($('jog-step-input').value) || 0.01, Number($('jog-velocity-input').value) || 0.05);
+    this.jog.poll_gamepad();
     const tel = this.telemetry;
     if (tel.latest_version !== this.shown_version && tel.latest) {
       this.shown_version = tel.latest_version;
@@ -435,12 +409,10 @@ export class Console {
       if (now - this.readout_ms >= READOUT_MS) {
         this.readout_ms = now;
         $('pos-x').textContent = fmt_m(s.x[0]); $('pos-y').textContent = fmt_m(s.x[1]); $('pos-z').textContent = fmt_m(s.x[2]);
-        for (let i = 0; i < this.joint_dd.length; i++) this.joint_dd[i].textContent = Number.isFinite(s.q[i]) ? s.q[i].toFixed(4) : '–';
-        this.motions.update_progress(s.t);
+        for (let i = 0; i < this.joint_dd.length; i++) this.joint_dd[i].textContent = fmt_rad(s.q[i]);
       }
     }
     this.plots.frame(this.live);
     this.view.frame(now);
   }
-
 }

@@ -17,9 +17,6 @@ export function init_errors() {
 
 export function set_error_log(fn) { log = fn; }
 
-/** Text for an ApiError or any Error, for people. */
-export function describe(err) { return human(err); }
-
 /** Show err next to `where` (an element) and in the banner, with `context` naming the action. */
 export function show_error(where, context, err) {
   const text = human(err);

@@ -61,8 +61,7 @@ export function update_controls(app) {
   const estopped = app.controller === 'estop' || app.controller === 'fault';
   apply('stop-button', no_op ?? (estopped && link.live ? 'E-STOP is active: the arm is already stopped; Reset leaves it.' : null));
   apply('estop-button', no_op);
-  let reset = blocked_reset(app, observer, estopped);
-  apply('reset-button', reset);
+  apply('reset-button', blocked_reset(app, observer, estopped));
   const offline = link.live ? null : 'No live connection to the server.';
   const mine = app.is_my_lock();
   const held_elsewhere = app.lock.holder !== null && !mine;

@@ -35,9 +35,11 @@ export function group_motions(motions, filter) {
     const last = items[items.length - 1];
     if (live && filter === 'all') {
       if (last?.group) last.motions.push(m);
-      else items.push({ group: true, key: 'g-' + m.id, motions: [m] });
+      else items.push({ group: true, motions: [m] });
     } else items.push({ group: false, key: m.id, motion: m });
   }
+  // A group is named by its oldest session: new sessions join it at the top, its name stays.
+  for (const it of items) if (it.group) it.key = 'g-' + it.motions[it.motions.length - 1].id;
   return items.slice(0, MAX_ROWS);
 }
 

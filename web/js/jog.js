@@ -135,7 +135,7 @@ export class Jog {
       // What is shown is what the server accepted: the refused target is not. Steps that waited
       // behind it are dropped (they would build on it); the arm still finishes what it accepted.
       this.waiting = [];
-      this.holds.clear();
+      this.clear_holds();
       this.head = this.acked;
       this.d.on_target(this.inflight.length ? this.acked : null);
       this.d.on_error(e);
@@ -159,7 +159,7 @@ export class Jog {
       return;
     }
     if (['stopped', 'estop', 'fault', 'watchdog'].includes(ev.event)) {
-      this.holds.clear();
+      this.clear_holds();
       this.waiting = [];
       this.releasing = false;
       this.forget();
@@ -202,6 +202,20 @@ export class Jog {
     this.flush(); // presses made meanwhile start from where the arm stopped
   }
 
+  /** The connection is gone: no STOP can be sent, the server's watchdog halts what runs (the
+   *  stream that sent the increments closed). Nothing of this jog carries over. */
+  abandon() {
+    this.clear_holds();
+    this.waiting = [];
+    this.releasing = false;
+    this.forget();
+  }
+
+  clear_holds() {
+    this.holds.clear();
+    clearInterval(this.tick_timer); this.tick_timer = null;
+  }
+
   /** Lets go of everything (the page lost focus: nobody holds the key any more). */
   release_all() { for (const k of [...this.holds.keys()]) this.hold_end(k); }
 
@@ -216,7 +230,7 @@ export class Jog {
       const ahead = this.waiting.length + this.sent.size + this.inflight.length;
       if (this.releasing || ahead >= Math.round(LEAD_S / SLICE_S)) continue;
       const v = p.velocity * h.scale;
-      this.press(h.axis, h.sign * v * SLICE_S, v, true);
+      if (!this.press(h.axis, h.sign * v * SLICE_S, v, true)) { this.abandon(); return; } // said why once, not every tick
     }
   }
 

@@ -141,6 +141,7 @@ export class Link {
     b.hidden = !show;
     if (!show) return;
     const since = this.since ? ` since ${this.since}` : '';
+    const at = this.since ? ` at ${this.since}` : ' before';
     let title, text;
     if (this.state === 'logged out') {
       title = 'Logged out.';
@@ -153,7 +154,7 @@ export class Link {
       const wait = Math.max(0, Math.ceil((this.next_at - performance.now()) / 1000));
       const attempt = this.probing ? `attempt ${this.attempt} under way` : `attempt ${this.attempt + 1} in ${wait} s`;
       title = this.state === 'offline' ? `Server unreachable${since}.` : `Connection lost${since}.`;
-      text = `Reconnecting (${attempt}). Everything below is as it was${since}: the arm may have moved since. `
+      text = `Reconnecting (${attempt}). Everything below is as it was${at}: the arm may have moved since. `
         + 'Commands are off; STOP and E-STOP may not reach the server: stop the arm on site if you must.';
     }
     b.dataset.state = this.state.replace(' ', '-');

@@ -1,8 +1,10 @@
-// Entry point: log in (token from the URL fragment or the form), then start the console.
+// Entry point: log in (token from the URL fragment or the form), then start the console. A session
+// that ends later (a restarted server) is renewed in a dialog over the page, which keeps its state.
 
 import { api, ApiError } from './api.js';
 import { init_errors, show_error, clear_error } from './errors.js';
 import { Console } from './console.js';
+import { AuthDialog } from './auth.js';
 
 const $ = (id) => document.querySelector(`[data-testid="${id}"]`);
 
@@ -21,7 +23,6 @@ function take_fragment_token() {
 
 function show_login(show) {
   document.getElementById('login').hidden = !show;
-  // Once the console runs it stays visible under a renewed login: its editor state is kept.
   if (!app) document.getElementById('console').hidden = show;
   if (show) $('token-input').focus();
 }
@@ -33,18 +34,34 @@ async function login(token) {
 }
 
 let app = null;
+const dialog = new AuthDialog(async (token) => { await start(await login(token)); });
 
 async function start(session) {
   show_login(false);
   if (app) { app.resume(session); return; }
-  app = new Console(session);
-  app.on_logged_out = () => show_login(true);
+  app = new Console(session, {
+    on_logged_out: (reason) => dialog.open(reason),
+    need_login: (what) => dialog.explain(what),
+  });
   window.telerobot = app; // for the browser tests and the perf script
   await app.start();
 }
 
+/** Before the console runs, STOP and E-STOP cannot reach the arm: say so instead of doing nothing. */
+function bind_prelogin_safety() {
+  const explain = (what) => {
+    if (app) return;
+    show_error($('login-error'), what, new Error(`${what} needs a logged-in operator: log in first. Until then this page cannot reach the arm; stop it on site if you must.`));
+    $('token-input').focus();
+  };
+  $('estop-button').addEventListener('click', () => explain('E-STOP'));
+  $('stop-button').addEventListener('click', () => explain('STOP'));
+  document.addEventListener('keydown', (e) => { if (e.key === 'Escape' && !app) { e.preventDefault(); explain('E-STOP'); } }, true);
+}
+
 async function boot() {
   init_errors();
+  bind_prelogin_safety();
   const form = document.getElementById('login-form');
   form.addEventListener('submit', async (e) => {
     e.preventDefault();

@@ -13,6 +13,9 @@ const DASH = [6, 4];
 const PLOT_H = 170;
 const PLOT_H_PHONE = 140;
 const MARKER_CAP = 60;
+// Tick steps: whole seconds on the clock (no "12:00:01, 12:00:01"), finer in motion time.
+const WALL_INCRS = [1, 2, 5, 10, 15, 30, 60, 120, 300, 600, 1800, 3600];
+const MOTION_INCRS = [0.01, 0.02, 0.05, 0.1, 0.2, 0.25, 0.5, 1, 2, 5, 10, 20, 30, 60, 120, 300, 600];
 const MARKER_COLORS = { estop: '#c4141b', fault: '#c4141b', watchdog: '#c4141b', stopped: '#d08700', motion_started: '#1d7a3a', motion_done: '#1f5fbf' };
 
 function fmt(digits) { return (u, v) => (v == null || !Number.isFinite(v) ? '–' : v.toFixed(digits)); }
@@ -101,7 +104,7 @@ export class Plots {
       pxAlign: 0,
       scales: { x: { time: false }, ...(range ? { y: { range } } : {}) },
       series,
-      axes: [{ size: 42, label: () => this.time_label(), labelSize: 16, labelGap: 0, font: '11px system-ui, sans-serif', labelFont: '11px system-ui, sans-serif',
+      axes: [{ size: 42, label: () => this.time_label(), incrs: () => (this.time === 'wall' ? WALL_INCRS : MOTION_INCRS), labelSize: 16, labelGap: 0, font: '11px system-ui, sans-serif', labelFont: '11px system-ui, sans-serif',
         values: (u, ticks) => ticks.map((v) => this.fmt_time(v, false)) },
       { size: 58, label: unit, labelSize: 16, labelGap: 0, font: '11px system-ui, sans-serif', labelFont: '11px system-ui, sans-serif',
         values: (u, ticks) => ticks.map((v) => +v.toFixed(Math.max(digits, 2))) }],

@@ -42,7 +42,6 @@ export class Running {
     const first = this.id !== id;
     this.id = id;
     if (first) { this.status = 'running'; this.progress = 0; this.source = null; this.mode = null; this.info = null; this.render(); }
-    this.app.on_motion_begin?.(id);
     try {
       const m = await api.motion(id);
       if (this.id !== id) return;
@@ -52,6 +51,7 @@ export class Running {
       if (Number.isFinite(m.progress)) this.progress = Math.max(this.progress, m.progress);
       if (m.status && m.status !== 'running' && m.status !== 'queued') this.status = m.status;
       if (Array.isArray(m.path) && m.path.length > 1) this.app.view.set_path(m.path, [], { source: 'running', id });
+      this.app.show_waypoints();
       this.render();
       this.app.update_controls();
     } catch { /* the events still drive the progress */ }
@@ -61,7 +61,9 @@ export class Running {
     try {
       const m = await api.motion(this.id);
       if (m.status && m.status !== 'running' && m.status !== 'queued') this.finish(m.status);
-    } catch { /* next poll */ }
+    } catch (e) {
+      if (e.status === 404) this.finish('lost'); // a restarted server does not know it: how it ended is unknown
+    }
   }
 
   finish(status) {
@@ -69,6 +71,7 @@ export class Running {
     if (status === 'done') this.progress = 1;
     this.render();
     this.app.view.path_status?.(this.id, status);
+    this.app.show_waypoints();
     this.app.update_controls();
   }
 
@@ -87,6 +90,7 @@ export class Running {
     const length = Number.isFinite(m.path_length_m) ? `, path ${m.path_length_m.toFixed(3)} m` : '';
     now.textContent = this.status === 'running'
       ? `Running: ${this.id}, ${what}${planned}${length}.`
-      : `No motion running. Last: ${this.id}, ${what}, ${this.status}.`;
+      : this.status === 'lost' ? `No motion running. How ${this.id} ended is not known: the server no longer has it (it restarted).`
+        : `No motion running. Last: ${this.id}, ${what}, ${this.status}.`;
   }
 }

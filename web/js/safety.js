@@ -31,6 +31,8 @@ export class Safety {
     if (kind && this.kind !== kind) {
       this.since ??= Date.now();
       this.kind = kind;
+      const r = this.app.running;
+      if (r?.status === 'running') this.stopped_motion = r.id;
     } else if (!kind && c !== 'unknown') {
       this.kind = null;
       this.since = null;
@@ -39,9 +41,14 @@ export class Safety {
     this.render();
   }
 
+  /** Called before the running motion hears of the same event, so it still knows what ran. */
   on_event(ev) {
+    if (ev.event !== 'estop' && ev.event !== 'fault') return;
     if (ev.event === 'fault') this.fault_message = ev.message ?? '';
-    if ((ev.event === 'estop' || ev.event === 'fault') && ev.motion_id) this.stopped_motion = ev.motion_id;
+    const r = this.app.running;
+    if (ev.motion_id) this.stopped_motion = ev.motion_id;
+    else if (r?.status === 'running' && this.kind === null) this.stopped_motion = r.id;
+    this.render();
   }
 
   render() {
@@ -100,12 +107,13 @@ export class Safety {
         const timer = setTimeout(() => { this.confirm = null; resolve(false); }, ESTOP_STREAM_WAIT_MS);
         this.confirm = () => { clearTimeout(timer); this.confirm = null; resolve(true); };
       });
-      if (confirmed) { document.body.dataset.estopVia = 'stream'; app.set_controller('estop'); app.poll_state(); return; }
+      if (confirmed) { document.body.dataset.estopVia = 'stream'; app.expect_controller(['estop']); app.set_controller('estop'); app.poll_state(); return; }
     }
     try {
       const res = await api.estop();
       document.body.dataset.estopVia = 'post';
       app.estop_cycle = res?.requested_at_cycle;
+      app.expect_controller(['estop']);
       app.set_controller('estop');
     } catch (e) {
       const why = e.status === 0 ? new Error('E-STOP did not reach the server (no connection): stop the arm on site.') : e;
@@ -124,7 +132,7 @@ export class Safety {
     try {
       await this.app.ensure_lock();
       const st = await api.reset();
-      if (st?.controller) this.app.set_controller(st.controller);
+      if (st?.controller) { this.app.expect_controller([st.controller, 'holding', 'running']); this.app.set_controller(st.controller); }
       clear_errors_since(since - 1000); // what the E-STOP caused (and what was tried while it held)
       this.since = null;
     } catch (e) { show_error(err, 'Reset', e); }

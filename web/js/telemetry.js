@@ -26,10 +26,11 @@ export class RowBuilder {
     this.prev_qr = new Float64Array(L.n).fill(NaN);
   }
   reset() { this.prev_t = NaN; }
-  build(t, q, q_ref, x, x_ref, u) {
+  /** t: the plotted time; t_src: the sample's own clock, which the derivatives use (default t). */
+  build(t, q, q_ref, x, x_ref, u, t_src = t) {
     const L = this.L, r = this.row, n = L.n;
     r[L.t] = t;
-    const dt = t - this.prev_t;
+    const dt = t_src - this.prev_t;
     const ok = dt > 0 && dt < 1;
     for (let i = 0; i < n; i++) {
       r[L.q + i] = q[i]; r[L.q_ref + i] = q_ref[i];
@@ -55,7 +56,7 @@ export class RowBuilder {
     } else {
       r[L.speed] = 0; r[L.speed_ref] = 0;
     }
-    this.prev_t = t;
+    this.prev_t = t_src;
     for (let i = 0; i < 3; i++) { this.prev_x[i] = x[i]; this.prev_xr[i] = x_ref[i]; }
     return r;
   }
@@ -102,7 +103,7 @@ export class Telemetry {
       this.last_cycle = s.cycle ?? this.last_cycle;
       if (s.t - this.last_kept_t >= this.plot_dt_s - 1e-9) {
         const w = Math.max(s.t + this.offset_s, this.last_wall + 1e-6); // never backwards on screen
-        this.ring.push(this.builder.build(w, s.q, s.q_ref ?? s.q, s.x, s.x_ref ?? s.x, s.u ?? null));
+        this.ring.push(this.builder.build(w, s.q, s.q_ref ?? s.q, s.x, s.x_ref ?? s.x, s.u ?? null, s.t));
         this.last_kept_t = s.t;
         this.last_wall = w;
       }

@@ -329,7 +329,7 @@ export class View3D {
     const size = box.getSize(new THREE.Vector3()).length();
     // Close enough that a path of a few centimetres shows, a little above it so the forearm does not hide it.
     this.orbit.target.set(c.x * 0.8, c.y * 0.8, c.z * 0.9);
-    this.orbit.dist = Math.max(0.55, Math.min(1.4, 0.45 + size * 3));
+    this.orbit.dist = Math.max(0.45, Math.min(1.4, 0.3 + size * 3));
     this.place_camera();
   }
 
