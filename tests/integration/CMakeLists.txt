@@ -12,7 +12,7 @@ add_test(NAME integration_npm_deps
   WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(integration_npm_deps PROPERTIES FIXTURES_SETUP telerobot_npm LABELS integration)
 
-foreach(suite routes bad_input motion stream records limits hostile estop_reach authz bounded network)
+foreach(suite routes bad_input motion stream records limits hostile estop_reach authz bounded network operator_motion)
   add_test(NAME integration_${suite}
     COMMAND ${TELEROBOT_NODE_EXE} --test ${CMAKE_CURRENT_SOURCE_DIR}/${suite}.test.mjs
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
