@@ -9,7 +9,7 @@ import {
   start_server, launch_browser, open_console, tid, repo_root,
   OPERATOR_TOKEN, OBSERVER_TOKEN, SECOND_OPERATOR_TOKEN,
 } from './harness.mjs';
-import { measured, settle, take_lock, import_request, SHORT_MOTION } from './helpers.mjs';
+import { measured, settle, take_lock, import_request, dist, SHORT_MOTION } from './helpers.mjs';
 
 let server, browser;
 
@@ -367,5 +367,27 @@ it('a low-mode motion file (blend, 3 waypoints) imports, runs, and shows its inc
   });
   assert.deepEqual(incs, planned_incs, 'the run used the planned increments');
   assert.ok(Number(await row.locator(tid('motion-completion')).textContent()) > 0, 'completion time in the summary');
+  assert.deepEqual(errors, []);
+});
+
+it('a low-level motion starts where the arm already stands, at its first waypoint, in both policies', async () => {
+  const { page, errors } = await operator();
+  await take_lock(page);
+  const start = [0.30, 0.0, 0.34];
+  // Bring the arm to the first waypoint: a short high-level motion that ends there.
+  await import_request(page, { mode: 'high', waypoints: [[0.29, 0.01, 0.33], start], velocity: 0.05, allowance: 0.002 }, 'to-start.json');
+  await page.locator(tid('execute-button')).click();
+  const progress = page.locator(tid('motion-progress-text'));
+  await progress.filter({ hasText: ': done' }).waitFor({ timeout: 60000 });
+  await settle(page);
+  for (const policy of ['move_and_wait', 'blend']) {
+    const at = await measured(page);
+    assert.ok(dist(at, start) < 1e-4, `the arm stands at the first waypoint (${dist(at, start)} m)`);
+    const before = await progress.textContent();
+    await import_request(page, { mode: 'low', waypoints: [start, [0.30, 0.03, 0.34], start], increment: 0.01, velocity: 0.05, policy }, `${policy}.json`);
+    await page.locator(tid('execute-button')).click();
+    await progress.filter({ hasNotText: before }).filter({ hasText: ': done' }).waitFor({ timeout: 60000 });
+    await settle(page);
+  }
   assert.deepEqual(errors, []);
 });
