@@ -4,6 +4,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { startServer, api, openStream, heavyRequest, TOKENS, PAPER_PATH, sleep } from './lib/server.mjs';
+import { waitIdle as waitIdleOf } from './lib/server.mjs';
 
 let s;
 before(async () => { s = await startServer({ config: { auth: { session_ttl_s: 3 } } }); });
@@ -17,14 +18,7 @@ async function login(token = TOKENS.operator) {
   return r.headers['set-cookie'][0].split(';')[0];
 }
 
-async function waitIdle() {
-  for (let i = 0; i < 200; i++) {
-    const st = (await api(s, 'GET', '/api/v1/state', { token: TOKENS.observer })).json;
-    if (st.motion_id === null && st.controller !== 'running' && st.controller !== 'stopping') return st;
-    await sleep(50);
-  }
-  throw new Error('the controller did not come to rest');
-}
+const waitIdle = () => waitIdleOf(s);
 
 test('heartbeats from an operator who does not hold the lock do not keep the watchdog fed', async () => {
   const alice = openStream(s, { token: TOKENS.alice });

@@ -6,6 +6,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import { startServer, api, openStream, heavyRequest, TOKENS, sleep } from './lib/server.mjs';
+import { waitIdle as waitIdleOf } from './lib/server.mjs';
 
 let s;
 before(async () => {
@@ -17,14 +18,7 @@ before(async () => {
 });
 after(async () => { assert.equal(await s.stop(), 0); });
 
-async function waitIdle() {
-  for (let i = 0; i < 400; i++) {
-    const st = (await api(s, 'GET', '/api/v1/state', { token: TOKENS.observer })).json;
-    if (st.motion_id === null && st.controller !== 'running' && st.controller !== 'stopping') return st;
-    await sleep(50);
-  }
-  throw new Error('the controller did not come to rest');
-}
+const waitIdle = () => waitIdleOf(s);
 
 test('the live-increment queue is bounded: beyond it an increment is answered queue_full (429)', async () => {
   const op = openStream(s, { token: TOKENS.operator });

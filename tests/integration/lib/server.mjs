@@ -208,3 +208,13 @@ export function heavyRequest(n = 1000, seed = 1, velocity = 0.2) {
   for (let i = 0; i < n; i++) waypoints.push([0.3 + (rnd() - 0.5) * 0.06, (rnd() - 0.5) * 0.06, 0.3 + (rnd() - 0.5) * 0.06]);
   return { mode: 'high', waypoints, velocity, allowance: 0.002 };
 }
+
+// Waits until no motion is open and the controller is not moving; resolves the state.
+export async function waitIdle(server, { timeoutMs = 20000 } = {}) {
+  for (const t0 = Date.now(); Date.now() - t0 < timeoutMs;) {
+    const st = (await api(server, 'GET', '/api/v1/state', { token: TOKENS.observer })).json;
+    if (st.motion_id === null && st.controller !== 'running' && st.controller !== 'stopping') return st;
+    await sleep(50);
+  }
+  throw new Error('the controller did not come to rest');
+}
