@@ -30,6 +30,7 @@ find_package(Boost 1.81 EXACT REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
+add_subdirectory(core)
 add_subdirectory(rt_core)
 add_subdirectory(arm)
 add_subdirectory(planner)
@@ -47,7 +48,7 @@ endif()
 
 # Formatting check: `cmake --build build --target format-check` (and `format` to apply).
 file(GLOB_RECURSE TELEROBOT_ALL_SOURCES CONFIGURE_DEPENDS
-  ${PROJECT_SOURCE_DIR}/rt_core/*.[ch]pp ${PROJECT_SOURCE_DIR}/arm/*.[ch]pp
+  ${PROJECT_SOURCE_DIR}/core/*.[ch]pp ${PROJECT_SOURCE_DIR}/rt_core/*.[ch]pp ${PROJECT_SOURCE_DIR}/arm/*.[ch]pp
   ${PROJECT_SOURCE_DIR}/planner/*.[ch]pp ${PROJECT_SOURCE_DIR}/control/*.[ch]pp
   ${PROJECT_SOURCE_DIR}/apps/*.[ch]pp ${PROJECT_SOURCE_DIR}/server/*.[ch]pp
   ${PROJECT_SOURCE_DIR}/client/*.[ch]pp ${PROJECT_SOURCE_DIR}/tests/*.[ch]pp)

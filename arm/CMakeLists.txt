@@ -20,7 +20,7 @@ add_library(telerobot_arm STATIC
 add_library(telerobot::arm ALIAS telerobot_arm)
 target_include_directories(telerobot_arm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(telerobot_arm PUBLIC telerobot::rt Eigen3::Eigen
+target_link_libraries(telerobot_arm PUBLIC telerobot::core telerobot::rt Eigen3::Eigen
   PRIVATE mujoco::mujoco nlohmann_json::nlohmann_json)
 set_target_properties(telerobot_arm PROPERTIES POSITION_INDEPENDENT_CODE ON)
 telerobot_warnings(telerobot_arm)

@@ -33,6 +33,15 @@ if(TELEROBOT_BUILD_SERVER)
   gtest_discover_tests(test_supervision DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endif()
 
+# telerobotctl's link line, as a reader should find it: no MuJoCo, no real-time core, no
+# planner: only telerobot::core and the wire code.
+if(TARGET telerobotctl)
+  add_test(NAME telerobotctl_links_only_core_and_wire
+    COMMAND sh -c "! ldd \"$0\" | grep -qi mujoco && ! nm -C \"$0\" | grep -qE 'telerobot::(rt|arm|planner|control)::'"
+            $<TARGET_FILE:telerobotctl>)
+  set_tests_properties(telerobotctl_links_only_core_and_wire PROPERTIES LABELS unit)
+endif()
+
 if(TELEROBOT_BUILD_SERVER AND TARGET telerobot::server)
   add_subdirectory(fuzz)
 endif()

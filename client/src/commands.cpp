@@ -10,13 +10,14 @@
 #include <thread>
 
 #include "stream_connection.hpp"
-#include "telerobot/planner/planners.hpp"
+#include "telerobot/core/increments.hpp"
+#include "telerobot/core/operator_model.hpp"
 
 namespace telerobot::ctl {
 
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
-using planner::Vec3;
+using telerobot::Vec3;
 
 namespace {
 
@@ -54,10 +55,10 @@ Vec3 to_point(const json& j) {
 
 // The planner's rule (the one POST /api/v1/plans reports), so that the counts streamed live
 // are the counts planned: n = max(1, floor(L / increment)) equal increments per leg.
-planner::Increments split(const std::vector<Vec3>& waypoints, double increment_m) {
+core::Increments split(const std::vector<Vec3>& waypoints, double increment_m) {
   if (waypoints.size() < 2) throw CtlError("a path needs at least 2 waypoints");
   if (!(increment_m > 0.0) || !std::isfinite(increment_m)) throw CtlError("increment must be > 0");
-  return planner::split_into_increments(waypoints, increment_m);
+  return core::split_into_increments(waypoints, increment_m);
 }
 
 }  // namespace
@@ -162,51 +163,85 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
   const std::string policy = o.policy.value_or(request.value("policy", "move_and_wait"));
   if (policy != "move_and_wait" && policy != "blend")
     throw CtlError("--policy must be move_and_wait or blend");
-  const planner::Increments plan = split(waypoints, increment);
+  const core::Increments plan = split(waypoints, increment);
 
+  // The probe: one request's round trip (a fresh TLS connection: an over-estimate that the
+  // acknowledgements then refine).
+  const auto probe_start = Clock::now();
   const json state = json::parse(c.request("GET", "/api/v1/state").body);
+  const double probe_rtt = std::chrono::duration<double>(Clock::now() - probe_start).count();
   const Vec3 here = to_point(state.at("x"));
   uint64_t seq = 0;
   if (auto it = state.find("increments"); it != state.end() && it->is_object())
     seq = it->value("last_seq", uint64_t{0});
+  const json robot = json::parse(c.request("GET", "/api/v1/robot").body);
+  std::size_t queue_limit = 256;
+  if (auto b = robot.find("request_bounds"); b != robot.end() && b->is_object())
+    queue_limit = std::max<std::size_t>(1, b->value("max_queued_increments", queue_limit));
+
+  // Verified whole before the first increment goes out, as a high-level request is: every
+  // waypoint, the limits and the bounds, then the straight approach from where the arm is.
+  const bool approach = (here - waypoints.front()).norm() > 1e-4;
+  auto verify = [&](const std::vector<Vec3>& points) {
+    json check = {{"mode", "low"}, {"increment", increment}, {"velocity", velocity}, {"policy", policy}};
+    check["waypoints"] = json::array();
+    for (const Vec3& w : points) check["waypoints"].push_back({w[0], w[1], w[2]});
+    c.request("POST", "/api/v1/plans", check.dump());
+  };
+  verify(waypoints);
+  if (approach) {
+    try {
+      verify({here, waypoints.front()});
+    } catch (const CtlError& e) {
+      throw CtlError("the straight approach from where the arm is to waypoint 1 cannot be made: " +
+                         std::string(e.what()),
+                     e.status(), e.code());
+    }
+  }
   const bool took_lock = ensure_lock(c);
 
-  struct Item {
-    uint64_t seq;
-    Vec3 target;
-    bool approach;
-  };
-  std::vector<Item> items;
   // The approach to the first waypoint goes in increments of the same size, not counted.
-  if ((here - waypoints.front()).norm() > 1e-4)
-    for (const auto& t : split({here, waypoints.front()}, increment).points)
-      items.push_back({++seq, t, true});
-  for (const auto& t : plan.points) items.push_back({++seq, t, false});
-  const uint64_t first_seq = items.front().seq, last_seq = items.back().seq;
+  std::vector<Vec3> targets;
+  std::size_t approach_count = 0;
+  if (approach) {
+    targets = split({here, waypoints.front()}, increment).points;
+    approach_count = targets.size();
+  }
+  targets.insert(targets.end(), plan.points.begin(), plan.points.end());
+  const uint64_t first_seq = seq + 1, last_seq = seq + targets.size();
+
+  core::OperatorModel::Options mo;
+  mo.blend = policy == "blend";
+  mo.velocity_m_s = velocity;
+  mo.rtt_s = probe_rtt;
+  mo.max_in_flight = o.window > 0 ? std::min<std::size_t>(o.window, queue_limit) : queue_limit;
+  core::OperatorModel model(here, targets, mo);
+  auto seconds = [t0 = Clock::now()] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
 
   boost::asio::io_context ioc;
   StreamConnection s(ioc, c.tls(), c.url(), c.token());
-  std::size_t next = 0;   // next item to send
   uint64_t done_seq = 0;  // highest increment_done
   std::string failure, motion_id;
   Clock::time_point legs_start{}, end{};
-  const std::size_t window = policy == "blend" ? static_cast<std::size_t>(std::max(1, o.window)) : 1;
+  std::size_t max_window = 0;
 
-  auto in_flight = [&] {
-    const uint64_t base = std::max(done_seq, first_seq - 1);
-    const uint64_t sent_last = first_seq + next - 1;
-    return sent_last > base ? sent_last - base : 0;
-  };
   auto pump = [&] {
-    while (next < items.size() && in_flight() < window) {
-      const Item& it = items[next++];
-      if (!it.approach && legs_start == Clock::time_point{}) legs_start = Clock::now();
+    for (const std::size_t i : model.due(seconds())) {
+      if (i >= approach_count && legs_start == Clock::time_point{}) legs_start = Clock::now();
+      const Vec3& t = targets[i];
       s.send({{"type", "increment"},
-              {"seq", it.seq},
-              {"position", {it.target[0], it.target[1], it.target[2]}},
+              {"seq", first_seq + i},
+              {"position", {t[0], t[1], t[2]}},
               {"velocity", velocity},
               {"policy", policy}});
     }
+    max_window = std::max(max_window, model.window());
+  };
+  auto index_of = [&](const json& m) -> std::optional<std::size_t> {
+    if (!m.contains("seq") || !m["seq"].is_number_unsigned()) return std::nullopt;
+    const auto q = m["seq"].get<uint64_t>();
+    if (q < first_seq || q > last_seq) return std::nullopt;
+    return static_cast<std::size_t>(q - first_seq);
   };
   s.start(
       [&](const json& m) {
@@ -215,17 +250,23 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
           failure = m["error"].value("message", "the server refused an increment") + " (" +
                     m["error"].value("code", "") + ")";
           s.close();
+        } else if (type == "ack") {
+          if (const auto i = index_of(m)) model.acknowledged(*i, seconds());
+          pump();
         } else if (type == "event") {
           const std::string ev = m.value("event", "");
-          if (ev == "increment_done" && m.contains("seq") && m["seq"].is_number()) {
+          if (ev == "increment_done") {
+            const auto i = index_of(m);
+            if (!i) return;
             if (m.contains("motion_id") && m["motion_id"].is_string())
               motion_id = m["motion_id"].get<std::string>();
-            done_seq = std::max(done_seq, m["seq"].get<uint64_t>());
+            model.finished(*i, seconds());
+            done_seq = std::max(done_seq, first_seq + *i);
             if (progress)
-              progress_bar(static_cast<double>(done_seq - first_seq + 1) / static_cast<double>(items.size()),
-                           "increment " + std::to_string(done_seq - first_seq + 1) + "/" +
-                               std::to_string(items.size()));
-            if (done_seq >= last_seq) {
+              progress_bar(
+                  static_cast<double>(model.done()) / static_cast<double>(targets.size()),
+                  "increment " + std::to_string(model.done()) + "/" + std::to_string(targets.size()));
+            if (model.all_done()) {
               end = Clock::now();
               s.close();
               return;
@@ -238,7 +279,7 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
         }
       },
       [&](const std::string& why) {
-        if (done_seq < last_seq && failure.empty()) failure = why;
+        if (!model.all_done() && failure.empty()) failure = why;
       });
   s.send({{"type", "subscribe"}, {"rate_hz", 1}});
   s.start_heartbeat(std::chrono::milliseconds(100));
@@ -258,9 +299,11 @@ int cmd_increments(HttpsClient& c, const std::string& file, const IncrementOptio
            {"increment", increment},
            {"velocity", velocity},
            {"increments", plan.per_leg},
-           {"sent", items.size()},
+           {"sent", targets.size()},
            {"first_seq", first_seq},
            {"last_seq", last_seq},
+           {"rtt_s", model.rtt().smoothed_s()},
+           {"max_in_flight", max_window},
            {"completion_time_s", std::chrono::duration<double>(end - legs_start).count()}};
   if (!motion_id.empty()) {
     // The controller closes a live session once the arm has rested a moment; its summary

@@ -10,7 +10,7 @@ namespace telerobot::ctl {
 struct IncrementOptions {
   std::optional<double> increment_m, velocity_m_s;
   std::optional<std::string> policy;  // move_and_wait | blend
-  int window = 4;                     // blend: increments queued ahead
+  int window = 0;                     // blend: at most this many in flight (0: what the round trip needs)
 };
 
 int cmd_run(HttpsClient& c, const std::string& file, bool dry_run, bool progress);

@@ -45,7 +45,11 @@ int main(int argc, char** argv) {
   increments->add_option("--velocity", inc.velocity_m_s, "end-effector speed, m/s (default 0.02)");
   increments->add_option("--policy", inc.policy, "move_and_wait or blend")
       ->check(CLI::IsMember({"move_and_wait", "blend"}));
-  increments->add_option("--window", inc.window, "blend: increments queued ahead")->capture_default_str();
+  increments
+      ->add_option("--window", inc.window,
+                   "blend: at most this many increments in flight (default 0: as many as the measured "
+                   "round trip needs, up to the server's live queue)")
+      ->check(CLI::NonNegativeNumber);
 
   auto* state = app.add_subcommand("state", "print the controller state");
   double lease = 30.0;

@@ -26,6 +26,7 @@ struct Controller::Impl {
     e.record_retention_bytes = o.record_retention_bytes;
     e.max_queued_increments = o.max_queued_increments;
     e.bounds = o.bounds;
+    e.bounds.max_queued_increments = o.max_queued_increments;
     e.approach_speed_m_s = o.approach_speed_m_s;
     e.watchdog_stops_high_level = o.watchdog_stops_high_level;
     return e;
@@ -140,7 +141,7 @@ const arm::RobotConfig& Controller::robot() const {
 }
 
 const planner::RequestBounds& Controller::bounds() const {
-  return impl_->options.bounds;
+  return impl_->engine.bounds();
 }
 
 StateSnapshot Controller::state() const {

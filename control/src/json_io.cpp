@@ -248,7 +248,8 @@ json to_json(const planner::RequestBounds& b) {
           {"min_acceleration_fraction", b.min_acceleration_fraction},
           {"max_waypoints", b.max_waypoints},
           {"max_path_length_m", b.max_path_length_m},
-          {"max_duration_s", b.max_duration_s}};
+          {"max_duration_s", b.max_duration_s},
+          {"max_queued_increments", b.max_queued_increments}};
 }
 
 json to_json(const MotionSummary& s) {

@@ -173,8 +173,9 @@ MotionInfo MotionEngine::start_motion(const planner::MotionRequest& request, Pla
     const JointArray q0 = motion.samples.empty() ? hold_position() : motion.samples.back().q;
     motion.live_planner->reset(q0);
     const planner::Increments inc = planner::split_into_increments(request.waypoints, request.increment_m);
-    motion.op = std::make_unique<SimulatedOperator>(inc.points, request.velocity_m_s, request.policy,
-                                                    options_.operator_rtt_s, robot_.control_period_s);
+    motion.op = std::make_unique<SimulatedOperator>(
+        request.waypoints.front(), inc.points, request.velocity_m_s, request.policy, options_.operator_rtt_s,
+        robot_.control_period_s, options_.max_queued_increments);
     // The operator begins once the approach has been consumed (track()); with no approach
     // (the arm already at the first waypoint) there is nothing to consume, so it begins now.
     if (motion.main_start == 0) motion.op->begin(last_.cycle);
@@ -380,10 +381,7 @@ void MotionEngine::track(Active& motion, const rt::Measurement& m, const Vec3& x
   while (!motion.done_at.empty() && motion.last_index >= static_cast<int64_t>(motion.done_at.front().first)) {
     const uint64_t seq = motion.done_at.front().second;
     motion.done_at.pop_front();
-    motion.done_seq = seq;
-    out.events.push_back(
-        {"increment_done", motion.info.id, "increment " + std::to_string(seq) + " done", seq});
-    if (motion.op) motion.op->finished(seq, m.cycle);
+    increment_done(motion, seq, out);
   }
 
   const RecordPhase phase = !motion.main_begun
@@ -439,6 +437,12 @@ void MotionEngine::track(Active& motion, const rt::Measurement& m, const Vec3& x
                          static_cast<double>(m.cycle - motion.last_activity_cycle) * robot_.control_period_s <
                              options_.live_idle_close_s;
   if (!live_idle) close_motion(MotionStatus::done, "", out);
+}
+
+void MotionEngine::increment_done(Active& motion, uint64_t seq, PumpOutput& out) {
+  motion.done_seq = seq;
+  out.events.push_back({"increment_done", motion.info.id, "increment " + std::to_string(seq) + " done", seq});
+  if (motion.op) motion.op->finished(seq, last_.cycle);
 }
 
 void MotionEngine::close_motion(MotionStatus status, const std::string& message, PumpOutput& out) {

@@ -137,8 +137,20 @@ std::size_t MotionEngine::feed_live(Active& motion, PumpOutput& out) {
     motion.tail.reset();
   }
   const uint64_t base = motion.main_start;
-  for (const auto& r : motion.live_planner->take_reached())
+  for (const auto& r : motion.live_planner->take_reached()) {
+    if (motion.live_planner->committed() == 0) {
+      // The target is where the arm already stands and nothing has moved yet: done now
+      // (it has no sample for the loop to reach). The session counts as begun.
+      if (!motion.started) {
+        motion.started = true;
+        motion.start_cycle = last_.cycle;
+        motion.info.status = MotionStatus::running;
+      }
+      increment_done(motion, r.seq, out);
+      continue;
+    }
     motion.done_at.emplace_back(base + r.sample, r.seq);
+  }
   return fresh;
 }
 

@@ -115,6 +115,17 @@ test('move_and_wait waits for each increment to finish before sending the next',
   assert.ok(out.summary.wait_time_s > 0);
 });
 
+test('a low-level request is verified whole before the first increment is sent: a refused one sends nothing', async () => {
+  const before = JSON.parse((await ctl(['state'])).stdout);
+  // The second waypoint is out of reach: refused by the planner, not met halfway.
+  const file = writeJson('far.json', { mode: 'low', waypoints: [PAPER_PATH[0], [0.9, 0.0, 0.3]], increment: 0.01, velocity: 0.05 });
+  await assert.rejects(ctl(['increments', file, '--policy', 'blend']),
+    (e) => e.code === 1 && /waypoint 2/.test(e.stderr) && /reach/.test(e.stderr));
+  const after = JSON.parse((await ctl(['state'])).stdout);
+  assert.equal(after.increments?.last_seq ?? 0, before.increments?.last_seq ?? 0, 'no increment was sent');
+  assert.ok(dist(after.x, before.x) < 1e-4, 'the arm did not move');
+});
+
 test('telerobotctl state, lock, unlock, stop, estop, reset; errors are the server\'s message and exit 1', async () => {
   const st = JSON.parse((await ctl(['state'])).stdout);
   expectSchema('state', st);

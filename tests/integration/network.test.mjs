@@ -148,3 +148,29 @@ test('the paper\'s low-level path in blend through a 350 ms round trip takes as 
   assert.ok(rtt >= 600, 'the proxy delays: a TLS connection and a request take several round trips');
   assert.ok(Math.abs(p / d - 1) < 0.02, `within 2 %: ${d} s direct, ${p} s delayed`);
 });
+
+test('5 mm increments at 0.03 m/s (0.17 s each) through a 1 s round trip take as long as direct (within 2 %): the window covers the round trip', async () => {
+  const legs = PAPER_PATH.slice(0, 3);
+  await api(s, 'POST', '/api/v1/lock', { token: TOKENS.operator, body: {} });
+  await moveTo(legs[0]);
+  await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.operator });
+  const file = path.join(s.dir, 'fine-blend.json');
+  fs.writeFileSync(file, JSON.stringify({ mode: 'low', waypoints: legs, increment: 0.005, velocity: 0.03, policy: 'blend' }));
+  const run = async (port) => {
+    const { stdout } = await exec(TELEROBOTCTL, ['-q', '--url', `https://127.0.0.1:${port}`, '--token', TOKENS.operator, '--ca', s.caPath, 'increments', file]);
+    return JSON.parse(stdout);
+  };
+  const direct = await run(s.port);
+  await api(s, 'POST', '/api/v1/lock', { token: TOKENS.operator, body: {} });
+  await moveTo(legs[0]);
+  await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.operator });
+  const proxy = await delayProxy(s.port, 500);
+  const delayed = await run(proxy.address().port);
+  proxy.close();
+  const d = direct.summary.completion_time_s; const p = delayed.summary.completion_time_s;
+  console.log(`5 mm blend: direct ${d.toFixed(3)} s (in flight ≤ ${direct.max_in_flight}), 1 s round trip ${p.toFixed(3)} s (${((p / d - 1) * 100).toFixed(2)} %, rtt estimate ${delayed.rtt_s.toFixed(3)} s, in flight ≤ ${delayed.max_in_flight}); stops ${direct.summary.stops} / ${delayed.summary.stops}`);
+  assert.ok(delayed.rtt_s >= 0.9, `the operator measured the round trip: ${delayed.rtt_s} s`);
+  assert.ok(delayed.max_in_flight * 0.005 / 0.03 > 1.0, 'more than a round trip of increments in flight');
+  assert.equal(delayed.summary.stops, direct.summary.stops);
+  assert.ok(Math.abs(p / d - 1) < 0.02, `within 2 %: ${d} s direct, ${p} s delayed`);
+});

@@ -113,6 +113,33 @@ TEST(Lockstep, PaperLowBlendKeepsMovingInsideLegs) {
   EXPECT_LE(s.peak_joint_acceleration_ratio, 1.0);
 }
 
+TEST(Lockstep, BlendTakesAsLongAtAnyRoundTripUpToOneSecondAsWithNone) {
+  // 5 mm increments at 0.03 m/s last 0.17 s: every round trip here but the first is longer
+  // than one increment, which a send-on-acknowledgement operator cannot cover.
+  planner::MotionRequest request = experiment("paper-low-blend.json");
+  request.increment_m = 0.005;
+  request.velocity_m_s = 0.03;
+  const RunResult direct = run_motion(request, 0.0, "telerobot-test-bdp-0");
+  ASSERT_EQ(direct.info.status, control::MotionStatus::done) << direct.info.message;
+  const double reference = direct.info.summary->completion_time_s;
+  for (const double rtt : {0.2, 0.5, 1.0}) {
+    const RunResult r = run_motion(request, rtt, "telerobot-test-bdp");
+    ASSERT_EQ(r.info.status, control::MotionStatus::done) << rtt << ": " << r.info.message;
+    EXPECT_EQ(r.info.summary->stops, 0) << "round trip " << rtt << " s";
+    EXPECT_LE(r.info.summary->completion_time_s, reference * 1.02) << "round trip " << rtt << " s";
+  }
+}
+
+TEST(Lockstep, MoveAndWaitKeepsThePapersWaitingAtEveryRoundTrip) {
+  planner::MotionRequest request = experiment("paper-low.json");
+  const RunResult a = run_motion(request, 0.1, "telerobot-test-mw-1");
+  const RunResult b = run_motion(request, 0.5, "telerobot-test-mw-5");
+  ASSERT_EQ(b.info.status, control::MotionStatus::done) << b.info.message;
+  EXPECT_EQ(a.info.summary->stops, b.info.summary->stops);
+  // Each of the 45 waits after an increment lasts one more round trip.
+  EXPECT_NEAR(b.info.summary->completion_time_s - a.info.summary->completion_time_s, 45 * 0.4, 0.5);
+}
+
 TEST(Lockstep, StopDeceleratesWithinLimitsAndEndsTheMotionStopped) {
   control::EngineOptions options;
   options.records_dir = fs::temp_directory_path() / "telerobot-test-stop";

@@ -136,3 +136,30 @@ TEST_F(MotionStart, ProgressComesFromTheLoopIsMonotonicAndReachesOneOnlyAtTheEnd
     EXPECT_TRUE(std::is_sorted(events.begin(), events.end()));
   }
 }
+
+TEST_F(MotionStart, ALiveIncrementToWhereTheArmStandsIsDoneAndItsSessionEnds) {
+  // Found while testing issue 8: such an increment was never reported done, and a client
+  // waiting for it (telerobotctl, the console's jog) waited for ever.
+  control::LockstepSystem system(robot(), options_, robot().home);
+  const Vec3 here = system.engine().kinematics().forward(system.engine().hold_position());
+  for (int k = 0; k < 5; ++k) system.step();
+  control::Increment inc;
+  inc.seq = 1;
+  inc.position = here;
+  inc.velocity_m_s = 0.05;
+  inc.policy = planner::Policy::blend;
+  system.engine().submit_increment(inc);
+  bool done = false;
+  for (int k = 0; k < 100 && !done; ++k) {
+    control::PumpOutput out;
+    system.step(&out);
+    for (const auto& e : out.events) done = done || (e.event == "increment_done" && e.seq == 1u);
+  }
+  EXPECT_TRUE(done) << "increment_done within 100 cycles";
+  const double close_s = options_.live_idle_close_s + 1.0;
+  for (int k = 0; k < static_cast<int>(close_s / system.period_s()) && system.engine().busy(); ++k)
+    system.step();
+  EXPECT_FALSE(system.engine().busy()) << "the session closed";
+  ASSERT_FALSE(system.engine().motions().empty());
+  EXPECT_EQ(system.engine().motions().back().status, control::MotionStatus::done);
+}

@@ -7,10 +7,11 @@
 #include <string>
 
 #include "telerobot/arm/robot_config.hpp"
+#include "telerobot/core/geometry.hpp"
 
 namespace telerobot::arm {
 
-using Vec3 = Eigen::Vector3d;
+using telerobot::Vec3;
 using Mat3 = Eigen::Matrix3d;
 
 enum class IkStatus { ok, unreachable, joint_limit, near_singular };

@@ -94,7 +94,7 @@ class MotionEngine {
   void observe(const rt::Measurement& m, PumpOutput& out);
   void track(Active& motion, const rt::Measurement& m, const Vec3& x_ref, const Vec3& x, PumpOutput& out);
   void close_motion(MotionStatus status, const std::string& message, PumpOutput& out);
-  void deliver_increments(Active& motion, PumpOutput& out);
+  void increment_done(Active& motion, uint64_t seq, PumpOutput& out);
   void accept_increment(Active& motion, const Increment& increment);
   ControllerState controller_state(const rt::Measurement& m) const noexcept;
   void push_command(const rt::Command& command);

@@ -39,6 +39,9 @@ struct RequestBounds {
   std::size_t max_waypoints = 1000;
   double max_path_length_m = 50.0;  // through all waypoints
   double max_duration_s = 600.0;    // planned, approach excluded
+  // Live increments the controller holds at once (taken, not yet done); more: 429 queue_full.
+  // A remote operator keeps no more than this in flight.
+  std::size_t max_queued_increments = 256;
 };
 
 const char* to_string(Mode mode) noexcept;

@@ -2,6 +2,7 @@
 // The two supervisory planners of the paper and the moves around them.
 #include <vector>
 
+#include "telerobot/core/increments.hpp"
 #include "telerobot/planner/motion_request.hpp"
 #include "telerobot/planner/path.hpp"
 #include "telerobot/planner/time_scaling.hpp"
@@ -28,14 +29,9 @@ Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionReques
 Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& from, const JointArray& to,
                            double fraction = 0.5, double max_speed_m_s = 1e9);
 
-// The paper's incremental position generator (C2): each leg is cut into
-// n = floor(length / increment) equal increments (at least one), which reproduces the
-// paper's 14, 17 and 15 increments of 1 cm for its 0.476 m path.
-struct Increments {
-  std::vector<Vec3> points;  // the end of every increment, in order
-  std::vector<int> per_leg;  // count per leg
-};
-Increments split_into_increments(const std::vector<Vec3>& waypoints, double increment_m);
+// The paper's incremental position generator (C2), shared with the remote operator.
+using core::Increments;
+using core::split_into_increments;
 
 // Checks every waypoint (reachable, inside the joint ranges, away from singularities);
 // throws Error(unprocessable, "unreachable_waypoint") naming the first bad one.
