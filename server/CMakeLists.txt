@@ -3,6 +3,7 @@ find_package(OpenSSL 3 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify, for supervision.cpp
+pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)  # the MQTT publisher (issue 10)
 
 # Beast and Asio are compiled once (net_impl.cpp) instead of in every TU that includes them.
 set(TELEROBOT_NET_DEFINES BOOST_ASIO_SEPARATE_COMPILATION BOOST_BEAST_SEPARATE_COMPILATION
@@ -31,6 +32,7 @@ add_library(telerobot_server STATIC
   src/connection_registry.cpp
   src/static_files.cpp
   src/stream_hub.cpp
+  src/mqtt_publisher.cpp
   src/live_watchdog.cpp
   src/supervision.cpp
   src/tls.cpp
@@ -45,7 +47,7 @@ target_include_directories(telerobot_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/s
 target_compile_definitions(telerobot_server PUBLIC ${TELEROBOT_NET_DEFINES})
 target_link_libraries(telerobot_server
   PUBLIC telerobot::control Boost::headers OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog Threads::Threads)
-target_link_libraries(telerobot_server PRIVATE PkgConfig::SYSTEMD)
+target_link_libraries(telerobot_server PRIVATE PkgConfig::SYSTEMD PkgConfig::MOSQUITTO)
 
 add_executable(telerobotd src/main.cpp)
 telerobot_warnings(telerobotd)

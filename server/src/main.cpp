@@ -3,9 +3,11 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/host_name.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <thread>
 
@@ -14,6 +16,7 @@
 #include "live_watchdog.hpp"
 #include "local_ca.hpp"
 #include "metrics.hpp"
+#include "mqtt_publisher.hpp"
 #include "server_context.hpp"
 #include "stream_hub.hpp"
 #include "supervision.hpp"
@@ -41,8 +44,13 @@ class IoContext : public net::io_context {
 struct Flags {
   std::string config = "config/telerobot.json";
   std::optional<int> port;
-  std::optional<std::string> bind, cert, key, data_dir, log_level;
+  std::optional<std::string> bind, cert, key, data_dir, log_level, mqtt, robot_id;
 };
+
+std::string env_or_empty(const char* name) {
+  const char* v = std::getenv(name);
+  return v ? v : "";
+}
 
 std::string host_for_url(const std::string& address) {
   return address.find(':') != std::string::npos ? "[" + address + "]" : address;
@@ -65,6 +73,8 @@ int run(const Flags& flags) {
   if (flags.key) config.key_file = std::filesystem::absolute(*flags.key);
   if (flags.data_dir) config.data_dir = std::filesystem::absolute(*flags.data_dir);
   if (flags.log_level) config.log_level = *flags.log_level;
+  if (flags.mqtt) config.mqtt.url = *flags.mqtt;
+  if (flags.robot_id) config.mqtt.robot_id = *flags.robot_id;
   spdlog::set_level(spdlog::level::from_str(config.log_level));
   if (config.cert_file.empty() != config.key_file.empty())
     throw Error(ErrorKind::invalid, "bad_flags", "--cert and --key go together");
@@ -140,6 +150,34 @@ int run(const Flags& flags) {
   const unsigned short port = listener->local_endpoint().port();
   api.set_own_origins(own_origins(config.bind, port));
 
+  // MQTT: a tap on the hub feeds the publisher's bounded queue; it publishes on its own threads.
+  std::unique_ptr<MqttPublisher> mqtt;
+  std::shared_ptr<StreamTap> mqtt_tap;
+  if (!config.mqtt.url.empty()) {
+    MqttOptions mo;
+    mo.url = config.mqtt.url;
+    mo.robot_id = config.mqtt.robot_id.empty() ? options.robot.name : config.mqtt.robot_id;
+    mo.ca_file = config.resolve(config.mqtt.ca_file).string();
+    mo.username = env_or_empty("TELEROBOT_MQTT_USERNAME");
+    mo.password = env_or_empty("TELEROBOT_MQTT_PASSWORD");
+    mo.keepalive_s = config.mqtt.keepalive_s;
+    mo.queue_messages = config.mqtt.queue_messages;
+    const bool any = config.bind == "0.0.0.0" || config.bind == "::";
+    const std::string console = !config.mqtt.console_url.empty()
+                                    ? config.mqtt.console_url
+                                    : "https://" + (any ? net::ip::host_name() : host_for_url(config.bind)) +
+                                          ":" + std::to_string(port) + "/";
+    mqtt = std::make_unique<MqttPublisher>(mo, metrics, [&api] { return api.state_json(); });
+    mqtt_tap = std::make_shared<StreamTap>([p = mqtt.get()](auto s) { p->on_telemetry(std::move(s)); },
+                                           [p = mqtt.get()](auto m) { p->on_message(std::move(m)); });
+    const double rate_hz = hub.join(mqtt_tap, config.mqtt.telemetry_rate_hz);
+    mqtt->set_info(nlohmann::json{{"robot_id", mo.robot_id},
+                                  {"name", options.robot.name},
+                                  {"console", console},
+                                  {"telemetry_rate_hz", rate_hz},
+                                  {"control_period_s", options.robot.control_period_s}});
+  }
+
   controller.start();
   if (const auto warning = controller.realtime_warning(); !warning.empty())
     spdlog::warn("control loop: {}", warning);
@@ -151,6 +189,7 @@ int run(const Flags& flags) {
       for (const auto& session : auth.expire_sessions()) hub.close_session(session);
   });
   listener->run();
+  if (mqtt) mqtt->start();
 
   const std::string base = "https://" + host_for_url(config.bind) + ":" + std::to_string(port);
   std::cout << "listening on " << base << std::endl;
@@ -207,6 +246,10 @@ int run(const Flags& flags) {
   for (auto& t : threads) t.join();
   if (stopper.joinable()) stopper.join();
   controller.shutdown();
+  if (mqtt) {
+    hub.leave(mqtt_tap.get());
+    mqtt->stop();  // the last state and `online: false`
+  }
   ioc.drop_pending();
   spdlog::info("stopped");
   return 0;
@@ -225,6 +268,9 @@ int main(int argc, char** argv) {
   app.add_option("--key", flags.key, "TLS private key (PEM)");
   app.add_option("--data-dir", flags.data_dir, "records and the generated certificate");
   app.add_option("--log-level", flags.log_level, "trace, debug, info, warn, error");
+  app.add_option("--mqtt", flags.mqtt, "publish to this MQTT broker: mqtt://HOST:PORT or mqtts://HOST:PORT");
+  app.add_option("--robot-id", flags.robot_id,
+                 "MQTT topic level telerobot/<ID>/ (default: the robot's name)");
   CLI11_PARSE(app, argc, argv);
   try {
     return run(flags);

@@ -107,6 +107,23 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   o << "telerobot_telemetry_samples_total " << telemetry_samples_in.load() << '\n';
   family(o, "telerobot_watchdog_trips_total", "counter", "Times the live-increment watchdog halted the arm.");
   o << "telerobot_watchdog_trips_total " << watchdog_trips.load() << '\n';
+  if (mqtt_enabled) {
+    family(o, "telerobot_mqtt_connected", "gauge", "1 while connected to the MQTT broker.");
+    o << "telerobot_mqtt_connected " << mqtt_connected.load() << '\n';
+    family(o, "telerobot_mqtt_connections_total", "counter", "Connections made to the MQTT broker.");
+    o << "telerobot_mqtt_connections_total " << mqtt_connections.load() << '\n';
+    family(o, "telerobot_mqtt_messages_published_total", "counter",
+           "MQTT messages handed to the client library.");
+    o << "telerobot_mqtt_messages_published_total " << mqtt_messages_published.load() << '\n';
+    family(o, "telerobot_mqtt_messages_dropped_total", "counter",
+           "MQTT messages dropped: the publisher's queue was full, the broker had not taken the ones before, "
+           "or no broker was connected.");
+    o << "telerobot_mqtt_messages_dropped_total{reason=\"queue_full\"} " << mqtt_dropped_queue_full.load()
+      << '\n'
+      << "telerobot_mqtt_messages_dropped_total{reason=\"broker_slow\"} " << mqtt_dropped_broker_slow.load()
+      << '\n'
+      << "telerobot_mqtt_messages_dropped_total{reason=\"offline\"} " << mqtt_dropped_offline.load() << '\n';
+  }
   family(o, "telerobot_http_requests_total", "counter", "HTTP requests answered, by status.");
   std::lock_guard lock(mutex_);
   for (const auto& [status, n] : requests_by_status_)

@@ -28,6 +28,14 @@ class Metrics {
   std::atomic<uint64_t> ws_messages_too_large{0};
   std::atomic<uint64_t> telemetry_samples_in{0};
   std::atomic<uint64_t> watchdog_trips{0};
+  // The MQTT publisher (mqtt_publisher.hpp); rendered only when it is configured.
+  std::atomic<bool> mqtt_enabled{false};
+  std::atomic<int64_t> mqtt_connected{0};
+  std::atomic<uint64_t> mqtt_connections{0};
+  std::atomic<uint64_t> mqtt_messages_published{0};
+  std::atomic<uint64_t> mqtt_dropped_queue_full{0};
+  std::atomic<uint64_t> mqtt_dropped_broker_slow{0};
+  std::atomic<uint64_t> mqtt_dropped_offline{0};
 
   void count_request(int status);
   // How long Api::handle took for one request of `route_class` (see route_class() in

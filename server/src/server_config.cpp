@@ -142,6 +142,20 @@ ServerConfig ServerConfig::load(const std::filesystem::path& file) {
   read(rec, "retention", c.record_retention, file, "records.");
   read(rec, "retention_bytes", c.record_retention_bytes, file, "records.");
 
+  const json& mq = section(doc, "mqtt", file);
+  read(mq, "url", c.mqtt.url, file, "mqtt.");
+  read(mq, "robot_id", c.mqtt.robot_id, file, "mqtt.");
+  read_path(mq, "ca_file", c.mqtt.ca_file, file, "mqtt.");
+  read(mq, "console_url", c.mqtt.console_url, file, "mqtt.");
+  read(mq, "telemetry_rate_hz", c.mqtt.telemetry_rate_hz, file, "mqtt.");
+  read(mq, "keepalive_s", c.mqtt.keepalive_s, file, "mqtt.");
+  read(mq, "queue_messages", c.mqtt.queue_messages, file, "mqtt.");
+  if (!c.mqtt.url.empty() && !c.mqtt.url.starts_with("mqtt://") && !c.mqtt.url.starts_with("mqtts://"))
+    bad(file, "mqtt.url", "must start with mqtt:// or mqtts://");
+  if (!(c.mqtt.telemetry_rate_hz > 0)) bad(file, "mqtt.telemetry_rate_hz", "must be > 0");
+  if (c.mqtt.keepalive_s < 5 || c.mqtt.keepalive_s > 3600) bad(file, "mqtt.keepalive_s", "must be 5..3600");
+  if (c.mqtt.queue_messages < 16) bad(file, "mqtt.queue_messages", "must be at least 16");
+
   const json& rt = section(doc, "realtime", file);
   read(rt, "priority", c.rt_priority, file, "realtime.");
   read(rt, "cpu", c.rt_cpu, file, "realtime.");

@@ -38,6 +38,17 @@ struct StreamConfig {
   int socket_send_buffer_bytes = 64 * 1024;  // 0 keeps the kernel's autotuning
 };
 
+// Publishing to an MQTT broker (API.md "MQTT"); off while `url` is empty.
+struct MqttConfig {
+  std::string url;                // mqtt://HOST:PORT or mqtts://HOST:PORT
+  std::string robot_id;           // topic level; empty: the robot config's name
+  std::filesystem::path ca_file;  // mqtts: the broker's CA; empty: the system's
+  std::string console_url;        // announced in `info`; empty: this server's own https://BIND:PORT/
+  double telemetry_rate_hz = 50.0;
+  int keepalive_s = 10;               // the broker sends the last will after 1.5 keep-alives of silence
+  std::size_t queue_messages = 1024;  // telemetry messages waiting to be published; more are dropped
+};
+
 struct ServerConfig {
   std::filesystem::path config_file;
   std::filesystem::path root;  // repository root
@@ -55,6 +66,7 @@ struct ServerConfig {
   double max_lease_s = 600.0;
   LimitsConfig limits;
   StreamConfig stream;
+  MqttConfig mqtt;
   double approach_speed_m_s = 1e9;  // motion.approach_speed_m_s; the motion's own velocity caps it
   double watchdog_timeout_s = 0.5;
   bool watchdog_stops_high_level = false;

@@ -4,6 +4,7 @@
 // each client's own session adds its seq and decides what to drop (see websocket_session).
 #include <boost/asio/any_io_executor.hpp>
 #include <boost/asio/strand.hpp>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -28,6 +29,21 @@ class StreamClient {
   virtual void send_message(std::shared_ptr<const std::string> message) = 0;
   // Closes the stream (server shutdown).
   virtual void close() = 0;
+};
+
+// A member of the hub that hands what it gets to callbacks: the MQTT publisher's tap on the
+// same telemetry and events the streams get. The callbacks run on the hub's threads and
+// must not block.
+class StreamTap final : public StreamClient {
+ public:
+  using Sink = std::function<void(std::shared_ptr<const std::string>)>;
+  StreamTap(Sink telemetry, Sink message) : telemetry_(std::move(telemetry)), message_(std::move(message)) {}
+  void send_telemetry(std::shared_ptr<const std::string> samples) override { telemetry_(std::move(samples)); }
+  void send_message(std::shared_ptr<const std::string> message) override { message_(std::move(message)); }
+  void close() override {}
+
+ private:
+  Sink telemetry_, message_;
 };
 
 class StreamHub {

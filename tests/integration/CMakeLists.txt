@@ -12,7 +12,8 @@ add_test(NAME integration_npm_deps
   WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(integration_npm_deps PROPERTIES FIXTURES_SETUP telerobot_npm LABELS integration)
 
-foreach(suite routes bad_input motion stream records limits hostile estop_reach authz bounded network operator_motion)
+# mqtt (issue 10) starts its own mosquitto (Debian's) on a free loopback port.
+foreach(suite routes bad_input motion stream records limits hostile estop_reach authz bounded network operator_motion mqtt)
   add_test(NAME integration_${suite}
     COMMAND ${TELEROBOT_NODE_EXE} --test ${CMAKE_CURRENT_SOURCE_DIR}/${suite}.test.mjs
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
