@@ -45,6 +45,11 @@ const char* kCsp =
     "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
     "connect-src 'self'; worker-src 'self' blob:; object-src 'none'; base-uri 'none'; form-action 'self'; "
     "frame-ancestors 'none'";
+// The fleet page talks MQTT over secure WebSockets to a broker on another port or host.
+const char* kFleetCsp =
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
+    "connect-src 'self' wss:; worker-src 'self' blob:; object-src 'none'; base-uri 'none'; "
+    "form-action 'self'; frame-ancestors 'none'";
 
 constexpr const char* kCommandRoutes[] = {"/api/v1/plans", "/api/v1/increments", "/api/v1/heartbeat",
                                           "/api/v1/stop",  "/api/v1/reset",      "/api/v1/estop"};
@@ -283,7 +288,8 @@ ApiResponse Api::static_file(const ApiRequest& req, std::string_view path) {
   r.content_type = f->content_type;
   r.file = f->path;
   r.headers.emplace_back("Cache-Control", "no-cache");
-  if (r.content_type.starts_with("text/html")) r.headers.emplace_back("Content-Security-Policy", kCsp);
+  if (r.content_type.starts_with("text/html"))
+    r.headers.emplace_back("Content-Security-Policy", path == "/fleet.html" ? kFleetCsp : kCsp);
   return r;
 }
 

@@ -6,7 +6,7 @@
 namespace telerobot::server {
 namespace {
 
-constexpr std::array<std::string_view, 2> kVendored = {"uplot", "three"};
+constexpr std::array<std::string_view, 3> kVendored = {"uplot", "three", "mqtt"};  // mqtt: fleet.html
 
 // Splits into segments, refusing anything that could step outside the tree or reach a
 // hidden file: empty, "." or ".." segments, leading dots, backslashes, NUL, percent escapes.
