@@ -2,9 +2,13 @@
 // loopback port, checked with mosquitto_sub as a person would: the topics and their payloads,
 // gapless telemetry, the motion events of a motion, retained state, `online` turned false by
 // the last will when telerobotd is killed, a start with the broker down, a broker restart.
-import { test, before, after } from 'node:test';
+import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, api, TOKENS, sleep, waitIdle } from './lib/server.mjs';
+import { execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { startServer, api, TOKENS, sleep, waitIdle, SOURCE_DIR } from './lib/server.mjs';
 import { expectSchema } from './lib/schemas.mjs';
 import { startBroker, subscribe, freePort } from './lib/mqtt.mjs';
 
@@ -185,6 +189,38 @@ test('the broker restarts: telerobotd serves meanwhile, reconnects, and publishe
   assert.equal(await metric(s, 'telerobot_mqtt_connections_total'), 2);
   const lost = s.stderr().split('\n').filter((l) => /lost the broker/.test(l));
   assert.equal(lost.length, 1, 'the loss is logged once');
+});
+
+test('the shipped ACL (deploy/mosquitto/telerobot.acl): the robot publishes its own topics only; observers and anonymous clients read and cannot publish; a wrong password is refused and telerobotd serves on', async () => {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'telerobot-acl-'));
+  cleanup.push(async () => fs.rmSync(dir, { recursive: true, force: true }));
+  const passwd = path.join(dir, 'passwd');
+  fs.writeFileSync(passwd, '');
+  for (const [u, p] of [['arm1', 'arm1-pw'], ['observer', 'observer-pw']]) execFileSync('mosquitto_passwd', ['-b', passwd, u, p]);
+  const b = await broker({ lines: [`password_file ${passwd}`, `acl_file ${path.join(SOURCE_DIR, 'deploy/mosquitto/telerobot.acl')}`] });
+  const s = await startServer({ config: { mqtt: { url: b.url, robot_id: 'arm1' } }, env: { TELEROBOT_MQTT_USERNAME: 'arm1', TELEROBOT_MQTT_PASSWORD: 'arm1-pw' } });
+  cleanup.push(() => s.stop());
+  const anon = await sub(b, 'telerobot/#');
+  await anon.waitFor((m) => m.topic === 'telerobot/arm1/state', 10000, 'the robot\'s state, read anonymously');
+  await anon.waitFor((m) => m.topic === 'telerobot/arm1/telemetry');
+  const pub = (args) => execFileSync('mosquitto_pub', ['-h', '127.0.0.1', '-p', String(b.port), '-q', '1', ...args]);
+  pub(['-t', 'telerobot/arm1/state', '-r', '-m', '{"controller":"estop"}']);
+  pub(['-u', 'observer', '-P', 'observer-pw', '-t', 'telerobot/arm1/online', '-r', '-m', 'false']);
+  pub(['-u', 'observer', '-P', 'observer-pw', '-t', 'telerobot/observer/online', '-r', '-m', 'true']);
+  pub(['-u', 'arm1', '-P', 'arm1-pw', '-t', 'telerobot/arm2/online', '-r', '-m', 'true']);
+  await sleep(500);
+  const forged = anon.messages.filter((m) => m.payload === '{"controller":"estop"}' || m.topic.startsWith('telerobot/observer/') ||
+    m.topic.startsWith('telerobot/arm2/') || (m.topic === 'telerobot/arm1/online' && m.payload === 'false'));
+  assert.deepEqual(forged, [], 'nothing but the robot itself publishes under its id');
+  const late = await sub(b, 'telerobot/arm1/state');
+  assert.notEqual((await late.waitFor(() => true, 3000)).json.controller, 'estop', 'the retained state is the robot\'s');
+
+  const wrong = await startServer({ config: { mqtt: { url: b.url, robot_id: 'arm1' } }, env: { TELEROBOT_MQTT_USERNAME: 'arm1', TELEROBOT_MQTT_PASSWORD: 'nope' } });
+  cleanup.push(() => wrong.stop());
+  await sleep(1500);
+  assert.equal((await api(wrong, 'GET', '/api/v1/health')).status, 200);
+  assert.match(wrong.stderr(), /MQTT: broker .* not reachable \(refused: .*not authori[sz]ed/i);
+  assert.equal(await metric(wrong, 'telerobot_mqtt_connected'), 0);
 });
 
 test('a bad MQTT URL or robot id stops the server at start with a message naming it', async () => {
