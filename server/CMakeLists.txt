@@ -52,3 +52,8 @@ target_link_libraries(telerobot_server PRIVATE PkgConfig::SYSTEMD PkgConfig::MOS
 add_executable(telerobotd src/main.cpp)
 telerobot_warnings(telerobotd)
 target_link_libraries(telerobotd PRIVATE telerobot::server CLI11::CLI11)
+
+# The load client of scripts/bench-mqtt.sh: N MQTT subscribers in one process (issue 10).
+add_executable(telerobot-mqtt-load src/mqtt_load.cpp)
+telerobot_warnings(telerobot-mqtt-load)
+target_link_libraries(telerobot-mqtt-load PRIVATE PkgConfig::MOSQUITTO)

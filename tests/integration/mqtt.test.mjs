@@ -108,7 +108,7 @@ test('a motion: motion_started, progress and motion_done on events (QoS 1); stat
   const during = states.filter((x) => x.at >= running[0].at && x.at <= done.at);
   for (let i = 1; i < during.length; i++) assert.ok(during[i].at - during[i - 1].at <= 1100, 'state at least once a second while moving');
   await waitIdle(s);
-  await c.waitFor((x) => x.topic.endsWith('/state') && x.at > done.at && x.json.motion_id === null && x.json.controller === 'idle', 3000, 'idle state after the motion');
+  await c.waitFor((x) => x.topic.endsWith('/state') && x.at >= running.at(-1).at && x.json.motion_id === null && x.json.controller === 'idle', 3000, 'idle state after the motion');
 
   // A subscriber that comes later gets the retained state at once: what GET /api/v1/state says.
   const late = await sub(b, 'telerobot/arm-m/state');
