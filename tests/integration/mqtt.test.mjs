@@ -223,6 +223,27 @@ test('the shipped ACL (deploy/mosquitto/telerobot.acl): the robot publishes its 
   assert.equal(await metric(wrong, 'telerobot_mqtt_connected'), 0);
 });
 
+test('mqtts://: TLS to the broker, its certificate checked against mqtt.ca_file; a broker the CA did not sign is not trusted', async () => {
+  // One server's local CA and certificate (for 127.0.0.1) serve as the broker's.
+  const certs = await startServer();
+  cleanup.push(() => certs.stop());
+  const tls = path.join(certs.dataDir, 'tls');
+  const b = await broker({ lines: [`certfile ${path.join(tls, 'server.crt')}`, `keyfile ${path.join(tls, 'server.key')}`] });
+  const mqtts = `mqtts://127.0.0.1:${b.port}`;
+  const s = await server(mqtts, 'arm-tls', { ca_file: path.join(tls, 'ca.crt') });
+  const c = subscribe(b, 'telerobot/arm-tls/#', { args: ['--cafile', path.join(tls, 'ca.crt')] });
+  cleanup.push(() => c.close());
+  await c.subscribed;
+  await c.waitFor(isOnline(true), 10000, 'online true over TLS');
+  await c.waitFor((m) => m.topic.endsWith('/telemetry'));
+  assert.equal(await metric(s, 'telerobot_mqtt_connected'), 1);
+  const untrusted = await server(mqtts, 'arm-untrusted');  // the system's CAs did not sign it
+  await sleep(1500);
+  assert.equal(await metric(untrusted, 'telerobot_mqtt_connected'), 0);
+  assert.equal((await api(untrusted, 'GET', '/api/v1/health')).status, 200);
+  assert.ok(!c.messages.some((m) => m.topic.startsWith('telerobot/arm-untrusted/')));
+});
+
 test('a bad MQTT URL or robot id stops the server at start with a message naming it', async () => {
   await assert.rejects(startServer({ config: { mqtt: { url: 'http://127.0.0.1:1883' } } }), /mqtt\.url/);
   await assert.rejects(startServer({ config: { mqtt: { url: 'mqtt://127.0.0.1:1883', robot_id: 'a/b' } } }), /robot id/);
