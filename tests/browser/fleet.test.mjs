@@ -42,7 +42,7 @@ before(async () => {
     `certfile ${path.join(a.data_dir, 'tls/server.crt')}`, `keyfile ${path.join(a.data_dir, 'tls/server.key')}`] });
   b = await start_server({ extra_config: { mqtt: { url: broker.url, robot_id: 'arm-b' } } });
   browser = await launch_browser();
-  context = await browser.newContext({ ignoreHTTPSErrors: true, viewport: { width: 980, height: 390 } });
+  context = await browser.newContext({ ignoreHTTPSErrors: true, viewport: { width: 1100, height: 400 } });
   page = await context.newPage();
   page.on('pageerror', (e) => errors.push(e.message));
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
