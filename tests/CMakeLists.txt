@@ -18,6 +18,9 @@ foreach(src IN LISTS TELEROBOT_UNIT_TESTS)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endforeach()
 
+# It raises MuJoCo warnings and errors itself, to see where they go.
+target_link_libraries(test_simulated_arm PRIVATE mujoco::mujoco)
+
 # The systemd notifier is server code without the motion core: compile its one file with
 # spdlog and libsystemd rather than link the whole telerobot::server.
 if(TELEROBOT_BUILD_SERVER)

@@ -3,9 +3,11 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <numbers>
 
 #include "servo_amplifier.hpp"
@@ -38,6 +40,35 @@ mjModel* compile_model(const std::string& xml) {
   return model;
 }
 
+// MuJoCo's warnings and errors, from any thread (the loop's too): counted and the last
+// message kept in a fixed buffer. No allocation, no lock to wait on, no printing: MuJoCo's
+// own handlers print from inside mj_step, which runs on the real-time thread.
+std::atomic<uint64_t> g_warnings{0};
+std::atomic<uint64_t> g_errors{0};
+std::atomic_flag g_message_busy = ATOMIC_FLAG_INIT;
+char g_message[256] = "";
+
+void keep_message(const char* kind, const char* msg) noexcept {
+  if (g_message_busy.test_and_set(std::memory_order_acquire)) return;  // another is writing: skip
+  std::size_t n = 0;
+  for (const char* p = kind; *p != '\0' && n + 1 < sizeof g_message; ++p) g_message[n++] = *p;
+  for (const char* p = msg; p != nullptr && *p != '\0' && n + 1 < sizeof g_message; ++p) g_message[n++] = *p;
+  g_message[n] = '\0';
+  g_message_busy.clear(std::memory_order_release);
+}
+
+void on_mujoco_warning(const char* msg) noexcept {
+  g_warnings.fetch_add(1, std::memory_order_relaxed);
+  keep_message("warning: ", msg);
+}
+
+// MuJoCo expects an error handler not to return; the errors it raises are allocation
+// failures of mjData's arena, which this fixed model never meets. Counted, so that they show.
+void on_mujoco_error(const char* msg) noexcept {
+  g_errors.fetch_add(1, std::memory_order_relaxed);
+  keep_message("error: ", msg);
+}
+
 AmplifierGains gains(const RobotConfig& config, std::size_t i) noexcept {
   return {config.servo.amplifier_velocity_gain_n_m_s[i], config.servo.amplifier_integral_gain_n_m_per_rad[i],
           config.dynamics.torque_limit_n_m[i]};
@@ -45,10 +76,30 @@ AmplifierGains gains(const RobotConfig& config, std::size_t i) noexcept {
 
 }  // namespace
 
+void install_mujoco_handlers() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mju_user_warning = on_mujoco_warning;
+    mju_user_error = on_mujoco_error;
+  });
+}
+
+MujocoDiagnostics mujoco_diagnostics() {
+  MujocoDiagnostics d;
+  d.warnings = g_warnings.load(std::memory_order_relaxed);
+  d.errors = g_errors.load(std::memory_order_relaxed);
+  if (!g_message_busy.test_and_set(std::memory_order_acquire)) {
+    d.last_message = g_message;
+    g_message_busy.clear(std::memory_order_release);
+  }
+  return d;
+}
+
 SimulatedArm::SimulatedArm(const RobotConfig& config, const JointArray& q0)
     : config_(config),
       command_timeout_substeps_(static_cast<long>(config.servo.command_timeout_periods) *
                                 config.dynamics.physics_substeps) {
+  install_mujoco_handlers();
   model_ = compile_model(make_mjcf(config_));
   data_ = mj_makeData(model_);
   if (data_ == nullptr) {

@@ -5,6 +5,7 @@
 #include <mutex>
 #include <thread>
 
+#include "telerobot/arm/simulated_arm.hpp"
 #include "telerobot/control/local_loop.hpp"
 #include "telerobot/control/motion_engine.hpp"
 #include "telerobot/rt/rt_thread.hpp"
@@ -17,7 +18,8 @@ struct Controller::Impl {
         local(options.robot, options.robot.home),
         engine(options.robot, *local.fifos, engine_options(options), local.loop.setpoint()),
         thread(local.loop, options.robot.control_period_s,
-               rt::RtThreadOptions{options.rt_priority, options.rt_cpu, options.rt_priority > 0, false}) {}
+               rt::RtThreadOptions{options.rt_priority, options.rt_cpu,
+                                   options.rt_priority > 0 || options.rt_require, options.rt_require}) {}
 
   static EngineOptions engine_options(const ControllerOptions& o) {
     EngineOptions e;
@@ -253,6 +255,12 @@ LoopMetrics Controller::metrics() const {
   {
     std::lock_guard lock(impl_->mutex);
     m.underruns = impl_->engine.underruns();
+    m.late_sample_stops = impl_->engine.late_sample_stops();
+  }
+  {
+    const arm::MujocoDiagnostics d = arm::mujoco_diagnostics();
+    m.plant_warnings = d.warnings;
+    m.plant_errors = d.errors;
   }
   auto fill = [](const rt::MicrosecondHistogram& h, Percentiles& p) {
     p.p50 = h.quantile_us(0.5);

@@ -417,6 +417,9 @@ json to_json(const LoopMetrics& m) {
           {"deadline_misses", m.deadline_misses},
           {"skipped_periods", m.skipped_periods},
           {"underruns", m.underruns},
+          {"late_sample_stops", m.late_sample_stops},
+          {"plant_warnings", m.plant_warnings},
+          {"plant_errors", m.plant_errors},
           {"realtime", m.realtime_scheduling},
           {"wake_latency_us", percentiles(m.wake_latency_us)},
           {"compute_us", percentiles(m.compute_us)}};

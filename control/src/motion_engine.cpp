@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "telerobot/control/json_io.hpp"
+#include "telerobot/control/local_loop.hpp"
 #include "telerobot/error.hpp"
 #include "telerobot/planner/planners.hpp"
 #include "telerobot/planner/time_scaling.hpp"
@@ -304,6 +305,22 @@ void MotionEngine::observe(const rt::Measurement& m, PumpOutput& out) {
   last_ = m;
   have_measurement_ = true;
   if (m.flags & rt::kUnderrun) ++underruns_;
+  if (m.flags & rt::kLateStop) {
+    ++late_sample_stops_;
+    const double held_ms =
+        robot_.control_period_s * 1000.0 * make_loop_config(robot_).late_sample_hold_periods;
+    char msg[240];
+    std::snprintf(
+        msg, sizeof msg,
+        "stopped: the planned samples came more than %.0f ms late (the non-real-time side stalled); "
+        "the arm was brought to rest on its path within the joint limits",
+        held_ms);
+    if (active_ && active_->tag == m.motion_tag && !active_->stopping) {
+      active_->stopping = true;
+      active_->stop_message = msg;
+    }
+    out.events.push_back({"stopped", active_ ? std::optional(active_->info.id) : std::nullopt, msg, {}});
+  }
   const Vec3 x = kinematics_.forward(m.q);
   const Vec3 x_ref = kinematics_.forward(m.q_ref);
   TelemetrySample sample;

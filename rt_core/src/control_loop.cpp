@@ -1,5 +1,6 @@
 #include "telerobot/rt/control_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -54,6 +55,8 @@ void ControlLoop::handle_command(const Command& command) noexcept {
       if (mode_ == LoopMode::stopping) return;  // a stop finishes before anything new starts
       active_tag_ = command.motion_tag;
       remaining_ = command.sample_count;
+      late_periods_ = 0;
+      behind_ = 0;
       mode_ = LoopMode::track;
       return;
     case CommandType::stop:
@@ -111,15 +114,34 @@ void ControlLoop::advance_stop_ramp() noexcept {
   if (!moving) mode_ = LoopMode::hold;
 }
 
+bool ControlLoop::at_rest(const JointArray& qd) noexcept {
+  for (const double v : qd) {
+    if (v != 0.0) return false;
+  }
+  return true;
+}
+
 void ControlLoop::next_reference() noexcept {
   Setpoint sample;
-  // Discard samples of cancelled or superseded motions; bounded by the FIFO size.
-  while (fifos_.input.pop(sample)) {
+  // Discard samples of cancelled or superseded motions; bounded by the FIFO size. With none
+  // announced (the motion streams on, its next start not yet taken) the FIFO is not read.
+  while (remaining_ > 0 && fifos_.input.pop(sample)) {
     if (sample.motion_tag <= cancelled_tag_ || sample.motion_tag < active_tag_) continue;
+    if (behind_ > 0 && remaining_ > 1) {
+      // Its time went by while the loop held the velocity: the reference is already there.
+      --behind_;
+      --remaining_;
+      index_ = sample.index;
+      continue;
+    }
+    behind_ = 0;
+    late_periods_ = 0;
     q_ref_ = sample.q;
     qd_ref_ = sample.qd;
     index_ = sample.index;
-    if (--remaining_ == 0) {
+    if (--remaining_ == 0 && at_rest(sample.qd)) {
+      // A motion ends at rest. A last announced sample that still moves is not an end: the
+      // motion streams on, and its next samples, should they be late, are late samples.
       flags_ |= kMotionEnd;
       qd_ref_ = JointArray{};
       mode_ = LoopMode::hold;  // RT5: keep the last setpoint until the next start
@@ -128,7 +150,21 @@ void ControlLoop::next_reference() noexcept {
   }
   flags_ |= kUnderrun;
   ++underruns_;
-  qd_ref_ = JointArray{};
+  if (at_rest(qd_ref_)) return;  // a motion not begun, a live session waiting: hold
+  if (late_periods_ < config_.late_sample_hold_periods) {
+    // A late sample is no reason for a step: go on at the same velocity for a while.
+    ++late_periods_;
+    ++behind_;
+    for (std::size_t i = 0; i < kJoints; ++i) q_ref_[i] += qd_ref_[i] * config_.period_s;
+    return;
+  }
+  // Too late: this motion ends here, at rest on its path within the joint accelerations.
+  flags_ |= kLateStop;
+  ++late_sample_stops_;
+  late_periods_ = 0;
+  behind_ = 0;
+  cancelled_tag_ = active_tag_;
+  begin_stop();
 }
 
 void ControlLoop::discard_cancelled() noexcept {
@@ -194,10 +230,16 @@ void ControlLoop::cycle(const CycleTiming& timing) noexcept {
     qd_ref_ = JointArray{};
   } else {
     bool saturated = false;
-    JointArray feedforward = qd_ref_;
+    JointArray feedforward{};
     for (std::size_t i = 0; i < kJoints; ++i) {
-      const double acceleration = (qd_ref_[i] - qd_ref_previous_[i]) / config_.period_s;
-      feedforward[i] += config_.acceleration_feedforward_s[i] * acceleration;
+      // Within the joint limits, whatever the reference did: a jump of the reference
+      // velocity (a sample after a gap, a stop) never becomes a spike of the command.
+      const double a_max = config_.max_acceleration[i];
+      const double acceleration =
+          std::clamp((qd_ref_[i] - qd_ref_previous_[i]) / config_.period_s, -a_max, a_max);
+      const double v_max = config_.max_velocity[i];
+      feedforward[i] =
+          std::clamp(qd_ref_[i], -v_max, v_max) + config_.acceleration_feedforward_s[i] * acceleration;
     }
     u = pi_.update(q_ref_, feedforward, q_, config_.period_s, saturated);
     if (saturated) flags_ |= kSaturated;

@@ -110,6 +110,13 @@ void RtThread::start() {
   }
   if (!fifo && options_.priority == 0)
     why += std::string(why.empty() ? "" : "; ") + "normal thread by request";
+  if (options_.require_realtime && !why.empty()) {
+    // Required and not had: the loop does not run on a thread that cannot keep its period.
+    stop_requested_ = true;
+    pthread_join(thread_, nullptr);
+    running_ = false;
+    throw std::runtime_error("real-time scheduling is required (realtime.require) and not available: " + why);
+  }
   realtime_ = fifo && why.empty();
   warning_ = why;
   started_ = true;

@@ -20,6 +20,7 @@
 #include "server_context.hpp"
 #include "stream_hub.hpp"
 #include "supervision.hpp"
+#include "telerobot/arm/simulated_arm.hpp"
 #include "telerobot/control/controller.hpp"
 #include "telerobot/control/json_io.hpp"
 #include "telerobot/planner/time_scaling.hpp"
@@ -92,6 +93,7 @@ int run(const Flags& flags) {
   options.watchdog_stops_high_level = config.watchdog_stops_high_level;
   options.rt_priority = config.rt_priority;
   options.rt_cpu = config.rt_cpu;
+  options.rt_require = config.rt_require;
   const double control_rate_hz = 1.0 / options.robot.control_period_s;
 
   std::optional<LocalCertificate> local_ca;
@@ -182,11 +184,20 @@ int run(const Flags& flags) {
   if (const auto warning = controller.realtime_warning(); !warning.empty())
     spdlog::warn("control loop: {}", warning);
   unsigned ticks = 0;
+  uint64_t plant_reports = 0;  // MuJoCo warnings and errors logged so far
   watchdog.start([&] {
     lock.expire();
-    // Once a second: expired browser sessions end, and so do their streams.
-    if (++ticks % 50 == 0)
+    // Once a second: expired browser sessions end, and so do their streams; and what the
+    // simulated arm's physics reported (counted on the loop, logged here, never from it).
+    if (++ticks % 50 == 0) {
       for (const auto& session : auth.expire_sessions()) hub.close_session(session);
+      const auto plant = telerobot::arm::mujoco_diagnostics();
+      if (plant.warnings + plant.errors != plant_reports) {
+        spdlog::warn("simulated arm (MuJoCo): {} warnings, {} errors so far; last: {}", plant.warnings,
+                     plant.errors, plant.last_message);
+        plant_reports = plant.warnings + plant.errors;
+      }
+    }
   });
   listener->run();
   if (mqtt) mqtt->start();

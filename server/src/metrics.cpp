@@ -69,6 +69,13 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   o << "telerobot_control_skipped_periods_total " << loop.skipped_periods << '\n';
   family(o, "telerobot_control_underruns_total", "counter", "Tracking cycles without a ready input sample.");
   o << "telerobot_control_underruns_total " << loop.underruns << '\n';
+  family(o, "telerobot_control_late_sample_stops_total", "counter",
+         "Motions ended in a controlled stop because their samples came too late.");
+  o << "telerobot_control_late_sample_stops_total " << loop.late_sample_stops << '\n';
+  family(o, "telerobot_plant_warnings_total", "counter", "Warnings of the simulated arm's physics (MuJoCo).");
+  o << "telerobot_plant_warnings_total " << loop.plant_warnings << '\n';
+  family(o, "telerobot_plant_errors_total", "counter", "Errors of the simulated arm's physics (MuJoCo).");
+  o << "telerobot_plant_errors_total " << loop.plant_errors << '\n';
   family(o, "telerobot_control_realtime_scheduling", "gauge", "1 when SCHED_FIFO and mlockall took effect.");
   o << "telerobot_control_realtime_scheduling " << (loop.realtime_scheduling ? 1 : 0) << '\n';
   quantiles(o, "telerobot_control_wake_latency_microseconds", "Loop wake-up latency over the recent window.",

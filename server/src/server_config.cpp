@@ -159,6 +159,7 @@ ServerConfig ServerConfig::load(const std::filesystem::path& file) {
   const json& rt = section(doc, "realtime", file);
   read(rt, "priority", c.rt_priority, file, "realtime.");
   read(rt, "cpu", c.rt_cpu, file, "realtime.");
+  read(rt, "require", c.rt_require, file, "realtime.");
   return c;
 }
 

@@ -76,6 +76,7 @@ struct ServerConfig {
   std::size_t max_sessions = 1000;  // browser sessions; the oldest goes first
   int rt_priority = 80;
   int rt_cpu = -1;
+  bool rt_require = false;
   std::string log_level = "info";
 
   // Throws telerobot::Error(invalid) naming the file and the field.

@@ -109,3 +109,16 @@ test('invalid tokens are rate limited per address (429); valid tokens from that 
   assert.equal((await api(s, 'POST', '/api/v1/reset', { token: TOKENS.operator, body: {} })).status, 200);
   assert.equal((await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.operator })).status, 200);
 });
+
+test('realtime.require: a loop that cannot get real-time scheduling does not run; the reason is given', async () => {
+  // priority 0 asks for a normal thread: with `require` telerobotd refuses to start.
+  await assert.rejects(startServer({ config: { realtime: { priority: 0, require: true } } }),
+    (e) => /exited 1/.test(e.message) && /realtime\.require/.test(e.message) && /normal thread/.test(e.message));
+  // Without `require` the fallback runs, says so at start and in /metrics.
+  const soft = await startServer({ config: { realtime: { priority: 0 } } });
+  try {
+    assert.match(soft.stderr(), /control loop: normal thread by request/);
+    const m = await api(soft, 'GET', '/metrics', { token: TOKENS.observer });
+    assert.match(m.body, /telerobot_control_realtime_scheduling 0/);
+  } finally { assert.equal(await soft.stop(), 0); }
+});

@@ -63,12 +63,13 @@ struct Rig {
     return m;
   }
   // A ramp on joint 1 at `velocity` rad/s for n samples, starting at the current setpoint.
-  void push_ramp(uint32_t tag, uint32_t first, uint32_t n, double velocity) {
+  // A ramp at `velocity`; its last sample at rest (a motion ends at rest) unless more follow.
+  void push_ramp(uint32_t tag, uint32_t first, uint32_t n, double velocity, bool more_follow = false) {
     for (uint32_t k = 0; k < n; ++k) {
       Setpoint s;
       s.q = start;
       s.q[0] += velocity * config.period_s * (first + k);
-      s.qd = {velocity, 0, 0};
+      s.qd = {k + 1 == n && !more_follow ? 0.0 : velocity, 0, 0};
       s.motion_tag = tag;
       s.index = first + k;
       ASSERT_TRUE(fifos->input.push(s));
@@ -130,7 +131,7 @@ TEST(ControlLoop, StreamsAMotionLongerThanTheInputFifoWithoutAGap) {
   auto top_up = [&] {
     uint32_t fresh = 0;
     while (pushed < total && rig.fifos->input.write_available() > 0) {
-      rig.push_ramp(1, pushed, 1, 0.1);
+      rig.push_ramp(1, pushed, 1, 0.1, pushed + 1 < total);
       ++pushed;
       ++fresh;
     }
@@ -225,4 +226,52 @@ TEST(ControlLoop, SamplesOfAnEstoppedMotionDoNotDelayTheNextOne) {
   EXPECT_EQ(m.motion_tag, 2u);
   EXPECT_EQ(m.index, 0u);
   EXPECT_NEAR(m.q_ref[0], rig.start[0], 1e-12);  // no jump to a stale sample
+}
+
+TEST(ControlLoop, ALateSampleWhileMovingHoldsTheVelocityThenRejoinsThePlansTimeLine) {
+  Rig rig;
+  rig.push_ramp(1, 0, 100, 0.5, true);
+  rig.fifos->command.push({CommandType::start, 1, 100, 0.001});
+  Measurement m;
+  for (int k = 0; k < 100; ++k) m = rig.cycle();
+  const uint32_t late = rig.config.late_sample_hold_periods;
+  for (uint32_t k = 0; k < late; ++k) {
+    m = rig.cycle();
+    EXPECT_EQ(m.mode, LoopMode::track);
+    EXPECT_TRUE(m.flags & kUnderrun);
+    EXPECT_DOUBLE_EQ(m.qd_ref[0], 0.5) << "the velocity is held, not zeroed";
+  }
+  // The samples come back, late: those whose time went by are skipped, no jump back.
+  rig.push_ramp(1, 100, 100, 0.5);
+  rig.fifos->command.push({CommandType::start, 1, 100, 0.001});
+  const double before = m.q_ref[0];
+  m = rig.cycle();
+  EXPECT_EQ(m.index, 100u + late);
+  EXPECT_NEAR(m.q_ref[0] - before, 0.5 * rig.config.period_s, 1e-12);
+  EXPECT_EQ(rig.loop.late_sample_stops(), 0u);
+}
+
+TEST(ControlLoop, SamplesLaterThanTheHoldEndTheMotionInAControlledStop) {
+  Rig rig;
+  rig.push_ramp(1, 0, 100, 0.5, true);
+  rig.fifos->command.push({CommandType::start, 1, 200, 0.001});  // 100 more announced, never sent
+  Measurement m;
+  for (int k = 0; k < 100; ++k) m = rig.cycle();
+  double previous = m.qd_ref[0];
+  bool late_stop = false;
+  for (int k = 0; k < 1000; ++k) {
+    m = rig.cycle();
+    late_stop = late_stop || (m.flags & kLateStop);
+    // Never faster than the joint may decelerate.
+    EXPECT_LE(previous - m.qd_ref[0], rig.config.max_acceleration[0] * rig.config.period_s * (1 + 1e-9));
+    previous = m.qd_ref[0];
+  }
+  EXPECT_TRUE(late_stop);
+  EXPECT_EQ(rig.loop.late_sample_stops(), 1u);
+  EXPECT_EQ(m.mode, LoopMode::hold);
+  EXPECT_EQ(m.qd_ref[0], 0.0);
+  // Samples of the stopped motion that arrive now move nothing.
+  rig.push_ramp(1, 100, 10, 0.5);
+  for (int k = 0; k < 20; ++k) m = rig.cycle();
+  EXPECT_EQ(m.mode, LoopMode::hold);
 }

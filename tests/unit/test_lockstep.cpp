@@ -2,11 +2,13 @@
 // determinism, stop and estop.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "telerobot/control/json_io.hpp"
+#include "telerobot/control/local_loop.hpp"
 #include "telerobot/control/lockstep.hpp"
 #include "telerobot/error.hpp"
 #include "telerobot/planner/planners.hpp"
@@ -138,6 +140,98 @@ TEST(Lockstep, MoveAndWaitKeepsThePapersWaitingAtEveryRoundTrip) {
   EXPECT_EQ(a.info.summary->stops, b.info.summary->stops);
   // Each of the 45 waits after an increment lasts one more round trip.
   EXPECT_NEAR(b.info.summary->completion_time_s - a.info.summary->completion_time_s, 45 * 0.4, 0.5);
+}
+
+namespace {
+
+struct StarvedRun {
+  control::MotionInfo info;
+  double max_command_step = 0.0;  // largest change of a joint's velocity command in one cycle, rad/s
+  double rest_off_path_m = 0.0;   // where the arm came to rest, from the planned path
+  double rest_speed = 0.0;        // joint speed at the end, rad/s
+  uint64_t late_stops = 0;
+};
+
+// The paper's high-level motion, with the non-real-time side stalled mid-motion until the
+// input FIFO has been empty for `starve_cycles` control cycles; the loop runs on.
+StarvedRun run_starved(uint64_t starve_cycles) {
+  control::EngineOptions options;
+  options.records_dir = fs::temp_directory_path() / "telerobot-test-starve";
+  fs::remove_all(options.records_dir);
+  const planner::MotionRequest request = experiment("paper-high.json");
+  const arm::RobotConfig config = robot();
+  const arm::Kinematics kinematics(config);
+  control::LockstepSystem system(config, options,
+                                 kinematics.inverse_or_throw(request.waypoints.front(), "w1"));
+  system.step();
+  control::PlanResult plan = system.engine().plan(request, system.engine().hold_position());
+  const std::vector<Vec3> path = plan.motion.x;
+  system.engine().start_motion(request, std::move(plan));
+  StarvedRun out;
+  rt::JointArray before = system.arm().velocity_command();
+  auto watch = [&] {
+    const rt::JointArray u = system.arm().velocity_command();
+    for (std::size_t i = 0; i < 3; ++i)
+      out.max_command_step = std::max(out.max_command_step, std::abs(u[i] - before[i]));
+    before = u;
+  };
+  for (int c = 0; c < 4000; ++c) {  // mid-leg, at speed
+    system.step();
+    watch();
+  }
+  const std::size_t queued = system.fifos().input.read_available();
+  for (uint64_t c = 0; c < queued + starve_cycles; ++c) {
+    system.loop().cycle(rt::CycleTiming{});
+    watch();
+  }
+  for (int c = 0; c < 60000 && system.engine().busy(); ++c) {
+    system.step();
+    watch();
+  }
+  for (int c = 0; c < 300; ++c) system.step();  // the arm itself settles
+  out.info = system.engine().motions().back();
+  out.late_stops = system.engine().late_sample_stops();
+  const Vec3 rest = kinematics.forward(system.arm().true_position());
+  out.rest_off_path_m = 1e9;
+  for (const Vec3& p : path) out.rest_off_path_m = std::min(out.rest_off_path_m, (p - rest).norm());
+  for (const double v : system.arm().true_velocity()) out.rest_speed = std::max(out.rest_speed, std::abs(v));
+  fs::remove_all(options.records_dir);
+  return out;
+}
+
+}  // namespace
+
+TEST(Lockstep, ALateSampleNeverStepsTheVelocityCommand) {
+  const arm::RobotConfig config = robot();
+  const control::LocalLoop probe(config, config.home);
+  const rt::LoopConfig loop = control::make_loop_config(config);
+  // What the limits allow in one cycle: the reference may change its velocity by a T, its
+  // feed-forward by the acceleration term's full swing, and the position loop corrects.
+  double allowed = 0.0;
+  for (std::size_t i = 0; i < 3; ++i)
+    allowed = std::max(allowed, loop.max_acceleration[i] * loop.period_s * 4.0 +
+                                    2.0 * loop.acceleration_feedforward_s[i] * loop.max_acceleration[i]);
+  const StarvedRun normal = run_starved(0);
+  ASSERT_EQ(normal.info.status, control::MotionStatus::done) << normal.info.message;
+  for (const uint64_t late : {1u, 3u, loop.late_sample_hold_periods}) {
+    const StarvedRun r = run_starved(late);
+    SCOPED_TRACE("samples " + std::to_string(late) + " cycles late");
+    EXPECT_EQ(r.info.status, control::MotionStatus::done) << r.info.message;
+    EXPECT_EQ(r.late_stops, 0u);
+    EXPECT_LE(r.max_command_step, allowed) << "normal run: " << normal.max_command_step;
+  }
+  for (const uint64_t late : {loop.late_sample_hold_periods + 1, 50u, 3000u}) {
+    const StarvedRun r = run_starved(late);
+    SCOPED_TRACE("samples " + std::to_string(late) + " cycles late");
+    EXPECT_EQ(r.info.status, control::MotionStatus::stopped);
+    EXPECT_NE(r.info.message.find("came more than"), std::string::npos) << r.info.message;
+    EXPECT_EQ(r.late_stops, 1u);
+    EXPECT_LE(r.max_command_step, allowed) << "normal run: " << normal.max_command_step;
+    EXPECT_LE(r.rest_off_path_m, 0.5e-3) << "at rest on the path";
+    EXPECT_LE(r.rest_speed, 1e-3) << "at rest";
+  }
+  std::printf("velocity command step per cycle: normal %.4f rad/s, allowed %.4f rad/s\n",
+              normal.max_command_step, allowed);
 }
 
 TEST(Lockstep, StopDeceleratesWithinLimitsAndEndsTheMotionStopped) {

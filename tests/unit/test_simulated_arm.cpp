@@ -461,5 +461,22 @@ TEST_F(SimulatedArmTest, PoseOutsideTheRangesIsRejected) {
   EXPECT_EQ(arm.true_position(), config_.home);
 }
 
+TEST_F(SimulatedArmTest, MujocoWarningsAndErrorsAreCountedNeverPrinted) {
+  // MuJoCo's default handlers print (a warning from inside mj_step would print on the
+  // real-time thread) and exit the process on an error.
+  SimulatedArm arm(config_, config_.home);
+  const MujocoDiagnostics before = mujoco_diagnostics();
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  mju_warning("unit test warning");
+  mju_error("unit test error");
+  const std::string printed = testing::internal::GetCapturedStdout() + testing::internal::GetCapturedStderr();
+  const MujocoDiagnostics after = mujoco_diagnostics();
+  EXPECT_EQ(after.warnings, before.warnings + 1);
+  EXPECT_EQ(after.errors, before.errors + 1);
+  EXPECT_EQ(after.last_message, "error: unit test error");
+  EXPECT_EQ(printed, "");
+}
+
 }  // namespace
 }  // namespace telerobot::arm

@@ -22,6 +22,17 @@ namespace telerobot::arm {
 // MJCF text of the arm, generated from the config (the single source of truth).
 std::string make_mjcf(const RobotConfig& config);
 
+// MuJoCo's warning and error handlers, installed once when the first arm is made: they count
+// and keep the last message, and never print (MuJoCo's own print from inside mj_step, on the
+// real-time thread). The non-real-time side reads the counts (/metrics) and logs news.
+void install_mujoco_handlers();
+struct MujocoDiagnostics {
+  uint64_t warnings = 0;
+  uint64_t errors = 0;
+  std::string last_message;
+};
+MujocoDiagnostics mujoco_diagnostics();
+
 class SimulatedArm final : public rt::ServoInterface {
  public:
   // Allocates the MuJoCo model and data; starts at `q0` at rest.

@@ -19,6 +19,7 @@ struct ControllerOptions {
   bool watchdog_stops_high_level = false;        // halt_live() also stops a running high-level motion
   int rt_priority = 80;                          // SCHED_FIFO priority; 0 asks for a normal thread
   int rt_cpu = -1;                               // CPU to pin the loop to, -1 for none
+  bool rt_require = false;                       // refuse to start without SCHED_FIFO and mlockall
   // No threads: the loop and the pump run only in step(), one cycle each (deterministic).
   bool lockstep = false;
 };

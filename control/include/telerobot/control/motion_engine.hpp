@@ -84,6 +84,8 @@ class MotionEngine {
   std::optional<MotionInfo> motion(const std::string& id) const;
   std::optional<std::filesystem::path> record_path(const std::string& id) const;
   uint64_t underruns() const noexcept { return underruns_; }
+  // Motions the loop ended in a controlled stop because their samples came too late.
+  uint64_t late_sample_stops() const noexcept { return late_sample_stops_; }
 
  private:
   struct Active;
@@ -114,6 +116,7 @@ class MotionEngine {
   MotionHistory history_;
   std::vector<Event> pending_events_;
   uint64_t underruns_ = 0;
+  uint64_t late_sample_stops_ = 0;
   bool stop_pending_ = false;
   uint32_t commands_pushed_ = 0;  // compared with Measurement::commands
   uint32_t stop_command_ = 0;     // commands_pushed_ once the last stop was pushed

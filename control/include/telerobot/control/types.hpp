@@ -128,6 +128,9 @@ struct LoopMetrics {
   uint64_t deadline_misses = 0;
   uint64_t skipped_periods = 0;
   uint64_t underruns = 0;
+  uint64_t late_sample_stops = 0;
+  uint64_t plant_warnings = 0;  // MuJoCo's warnings (simulated arm), counted, never printed
+  uint64_t plant_errors = 0;
   bool realtime_scheduling = false;  // SCHED_FIFO and mlockall took effect
   Percentiles wake_latency_us;       // over the recent window
   Percentiles compute_us;

@@ -33,12 +33,15 @@ class ControlLoop {
   uint64_t cycles() const noexcept { return cycle_; }
   uint64_t underruns() const noexcept { return underruns_; }
   uint64_t output_overflows() const noexcept { return output_overflows_; }
+  // Motions ended in a controlled stop because their samples came too late.
+  uint64_t late_sample_stops() const noexcept { return late_sample_stops_; }
   const JointArray& setpoint() const noexcept { return q_ref_; }
 
  private:
   void handle_command(const Command& command) noexcept;
   void begin_stop() noexcept;
   void next_reference() noexcept;
+  static bool at_rest(const JointArray& qd) noexcept;
   void advance_stop_ramp() noexcept;
   void read_position() noexcept;
   void discard_cancelled() noexcept;
@@ -70,6 +73,9 @@ class ControlLoop {
   uint32_t commands_ = 0;
   uint64_t underruns_ = 0;
   uint64_t output_overflows_ = 0;
+  uint32_t late_periods_ = 0;  // consecutive periods without a sample while moving
+  uint32_t behind_ = 0;        // samples whose time the loop spent holding the velocity
+  uint64_t late_sample_stops_ = 0;
 };
 
 }  // namespace telerobot::rt

@@ -25,6 +25,14 @@ struct LoopConfig {
   double following_error_limit_rad = 0.05;
   // Joint range overrun tolerated before faulting.
   double range_margin_rad = 0.02;
+  // A late input sample while moving: the loop holds the reference velocity (the reference
+  // goes on along its tangent) for up to this many periods, then drops the samples whose
+  // time it spent so as to stay on the plan's time line. Short enough that the position the
+  // hold reaches differs from the plan's by well under what one period of acceleration
+  // changes (kp * a (H T)^2 / 2 < a T: H <= sqrt(2 / (kp T)), 4 at 1 kHz with kp 100/s).
+  // Samples later than that: the motion ends in a controlled stop on its path, within the
+  // joint accelerations (counted: late_sample_stops).
+  uint32_t late_sample_hold_periods = 4;
 };
 
 }  // namespace telerobot::rt

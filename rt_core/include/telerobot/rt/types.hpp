@@ -42,10 +42,11 @@ enum class LoopMode : uint8_t {
 
 // Flags in a measurement.
 enum MeasurementFlag : uint32_t {
-  kUnderrun = 1u << 0,      // tracking, but no input sample was ready: setpoint held
+  kUnderrun = 1u << 0,      // tracking, but no input sample was ready (velocity held, or at rest)
   kMotionEnd = 1u << 1,     // this cycle consumed the last sample of the motion
   kDeadlineMiss = 1u << 2,  // the loop woke later than one period after its deadline
   kSaturated = 1u << 3,     // a velocity command hit its limit
+  kLateStop = 1u << 4,      // samples came too late while moving: a controlled stop began
 };
 
 // One cycle of measured data (FIFO_OUTPUT).
