@@ -172,6 +172,41 @@ ServoConfig read_servo(const FieldReader& reader) {
   return servo;
 }
 
+Vec3 read_point(const FieldReader& reader, const std::string& field) {
+  const json& value = reader.get(field);
+  if (!value.is_array() || value.size() != 3) reader.fail(field, "must be [x, y, z] in metres");
+  Vec3 p;
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!value[i].is_number()) reader.fail(field, "must be [x, y, z] in metres");
+    p[static_cast<int>(i)] = value[i].get<double>();
+  }
+  return p;
+}
+
+core::ZoneBox read_box(const FieldReader& reader, std::string name) {
+  core::ZoneBox box{std::move(name), read_point(reader, "min"), read_point(reader, "max")};
+  for (int i = 0; i < 3; ++i) {
+    if (!(box.min[i] < box.max[i])) reader.fail("max", "must be greater than min on every axis");
+  }
+  return box;
+}
+
+core::SafetyZones read_safety(const FieldReader& reader, const json& section) {
+  core::SafetyZones zones;
+  zones.enabled = true;
+  zones.workspace = read_box(reader.object("workspace"), "workspace");
+  zones.margin_m = reader.positive("margin_m");
+  if (const auto it = section.find("keep_out"); it != section.end()) {
+    if (!it->is_array()) reader.fail("keep_out", "must be an array of boxes");
+    if (it->size() > 8) reader.fail("keep_out", "may hold at most 8 boxes");
+    for (std::size_t i = 0; i < it->size(); ++i) {
+      const FieldReader box = reader.element("keep_out", (*it)[i], i);
+      zones.keep_out.push_back(read_box(box, box.text("name")));
+    }
+  }
+  return zones;
+}
+
 RobotConfig parse(const std::string& text, const std::string& source) {
   json document;
   try {
@@ -194,6 +229,10 @@ RobotConfig parse(const std::string& text, const std::string& source) {
   read_joints(root, config);
   config.dynamics = read_dynamics(root.object("dynamics"));
   config.servo = read_servo(root.object("servo"));
+  if (const auto it = document.find("safety"); it != document.end()) {
+    config.safety = read_safety(root.object("safety"), *it);
+    if (config.safety.keep_out.size() > 8) root.fail("safety.keep_out", "may hold at most 8 boxes");
+  }
   return config;
 }
 

@@ -222,6 +222,18 @@ Increment increment_from_json(const json& body, const planner::RequestBounds& bo
   return inc;
 }
 
+json safety_to_json(const core::SafetyZones& zones) {
+  auto box = [](const core::ZoneBox& b) {
+    return json{
+        {"name", b.name}, {"min", {b.min[0], b.min[1], b.min[2]}}, {"max", {b.max[0], b.max[1], b.max[2]}}};
+  };
+  json keep_out = json::array();
+  for (const auto& b : zones.keep_out) keep_out.push_back(box(b));
+  json ws = box(zones.workspace);
+  ws.erase("name");
+  return {{"workspace", ws}, {"keep_out", keep_out}, {"margin_m", zones.margin_m}};
+}
+
 json robot_to_json(const arm::RobotConfig& robot) {
   json joints = json::array();
   for (const auto& j : robot.joints) {
@@ -231,14 +243,16 @@ json robot_to_json(const arm::RobotConfig& robot) {
                       {"max_velocity", j.max_velocity},
                       {"max_acceleration", j.max_acceleration}});
   }
-  return {{"name", robot.name},
-          {"joints", joints},
-          {"control_period_s", robot.control_period_s},
-          {"home", arr(robot.home)},
-          {"links",
-           {{"shoulder_height_m", robot.shoulder_height_m},
-            {"upper_arm_m", robot.upper_arm_m},
-            {"forearm_m", robot.forearm_m}}}};
+  json out = {{"name", robot.name},
+              {"joints", joints},
+              {"control_period_s", robot.control_period_s},
+              {"home", arr(robot.home)},
+              {"links",
+               {{"shoulder_height_m", robot.shoulder_height_m},
+                {"upper_arm_m", robot.upper_arm_m},
+                {"forearm_m", robot.forearm_m}}}};
+  if (robot.safety.enabled) out["safety"] = safety_to_json(robot.safety);
+  return out;
 }
 
 json to_json(const planner::RequestBounds& b) {

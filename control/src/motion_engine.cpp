@@ -3,8 +3,10 @@
 #include "active_motion.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 
 #include "telerobot/control/json_io.hpp"
 #include "telerobot/control/local_loop.hpp"
@@ -41,7 +43,64 @@ std::vector<Vec3> path_points(const PlanResult& plan) {
   return out;
 }
 
+std::string point_text(const Vec3& p) {
+  char text[80];
+  std::snprintf(text, sizeof text, "(%.3f, %.3f, %.3f)", p[0], p[1], p[2]);
+  return text;
+}
+
+// Which leg of the polyline `waypoints` the point `p` lies on (nearest), 1-based.
+std::size_t nearest_leg(const std::vector<Vec3>& waypoints, const Vec3& p) {
+  std::size_t best = 1;
+  double best_d = 1e300;
+  for (std::size_t i = 0; i + 1 < waypoints.size(); ++i) {
+    const Vec3 a = waypoints[i], d = waypoints[i + 1] - a;
+    const double t = d.squaredNorm() > 0 ? std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+    const double dist = (a + d * t - p).norm();
+    if (dist < best_d) {
+      best_d = dist;
+      best = i + 1;
+    }
+  }
+  return best;
+}
+
+// Refuses a path whose points leave the safety zones. One that starts outside (an arm put
+// there, or pushed there) may move back in; once inside, it must stay.
+void check_path_zones(const core::SafetyZones& zones, const std::vector<Vec3>& xs, bool may_start_outside,
+                      const std::function<std::string(const Vec3&)>& where) {
+  if (!zones.enabled) return;
+  bool inside = !may_start_outside;
+  for (const Vec3& x : xs) {
+    const std::string why = zones.violation(x);
+    if (why.empty()) {
+      inside = true;
+    } else if (inside) {
+      throw Error(ErrorKind::unprocessable, "safety_zone",
+                  where(x) + " passes " + point_text(x) + ", " + why +
+                      "; move the waypoints (GET /api/v1/robot lists the zones)");
+    }
+  }
+}
+
 }  // namespace
+
+void MotionEngine::check_increment_zones(const Vec3& from, const Increment& increment) const {
+  const core::SafetyZones& zones = robot_.safety;
+  if (!zones.enabled) return;
+  if (const std::string why = zones.violation(increment.position); !why.empty()) {
+    throw Error(ErrorKind::unprocessable, "safety_zone",
+                "increment " + std::to_string(increment.seq) + ": its target " +
+                    point_text(increment.position) + " is " + why);
+  }
+  std::vector<Vec3> line;
+  const double length = (increment.position - from).norm();
+  const auto steps = static_cast<int>(std::ceil(length / 0.001)) + 1;
+  for (int k = 0; k <= steps; ++k) line.push_back(from + (increment.position - from) * (double(k) / steps));
+  check_path_zones(zones, line, true, [&](const Vec3&) {
+    return "increment " + std::to_string(increment.seq) + ": the move to it";
+  });
+}
 
 MotionEngine::MotionEngine(const arm::RobotConfig& robot, rt::LoopFifos& fifos, EngineOptions options,
                            const JointArray& initial_q)
@@ -71,6 +130,20 @@ PlanResult MotionEngine::plan(const planner::MotionRequest& request, const Joint
     throw Error(ErrorKind::invalid, "invalid_request", "a motion needs at least two waypoints");
   }
   planner::check_waypoints(kinematics_, request.waypoints);
+  // An arm that stands outside the zones (pushed there, or the zones changed) may move back
+  // in from where it is: its first waypoint there, and the path until it is inside.
+  const Vec3 here = kinematics_.forward(from);
+  const bool starts_outside = !robot_.safety.violation(here).empty();
+  if (robot_.safety.enabled) {
+    for (std::size_t i = 0; i < request.waypoints.size(); ++i) {
+      if (i == 0 && starts_outside && (request.waypoints[0] - here).norm() < 1e-3) continue;
+      if (const std::string why = robot_.safety.violation(request.waypoints[i]); !why.empty()) {
+        throw Error(ErrorKind::unprocessable, "safety_zone",
+                    "waypoint " + std::to_string(i + 1) + " " + point_text(request.waypoints[i]) + " is " +
+                        why + "; GET /api/v1/robot lists the zones");
+      }
+    }
+  }
   const JointArray q0 = kinematics_.inverse_or_throw(request.waypoints.front(), "waypoint 1");
   if ((kinematics_.forward(from) - request.waypoints.front()).norm() > 1e-6) {
     // At no more than the operator's speed: the approach is part of what they asked for.
@@ -119,6 +192,16 @@ PlanResult MotionEngine::plan(const planner::MotionRequest& request, const Joint
     }
     result.motion.path_length_m = result.path_length_m;
   }
+  // The path as it will be driven, rounded corners and approach included.
+  check_path_zones(robot_.safety, result.approach.x, true, [](const Vec3&) {
+    return std::string("the approach from where the arm is to waypoint 1");
+  });
+  check_path_zones(robot_.safety, result.motion.x, starts_outside && result.approach.size() == 0,
+                   [&](const Vec3& x) {
+                     const std::size_t leg = nearest_leg(request.waypoints, x);
+                     return "leg " + std::to_string(leg) + " (waypoint " + std::to_string(leg) + " to " +
+                            std::to_string(leg + 1) + ")";
+                   });
   result.planned_duration_s = result.motion.duration_s();
   return result;
 }
@@ -305,6 +388,17 @@ void MotionEngine::observe(const rt::Measurement& m, PumpOutput& out) {
   last_ = m;
   have_measurement_ = true;
   if (m.flags & rt::kUnderrun) ++underruns_;
+  if (m.flags & rt::kZoneStop) {
+    const std::string why = robot_.safety.violation(kinematics_.forward(m.q), robot_.safety.margin_m);
+    zone_fault_message_ = "fault: the end effector left the safety zones by more than " +
+                          std::to_string(robot_.safety.margin_m * 1000.0).substr(0, 4) + " mm at " +
+                          point_text(kinematics_.forward(m.q)) + (why.empty() ? "" : ", " + why) +
+                          "; the arm was brought to a controlled stop. Reset, then move it back inside";
+    if (active_ && !active_->stopping) {
+      active_->stopping = true;
+      active_->stop_message = zone_fault_message_;
+    }
+  }
   if (m.flags & rt::kLateStop) {
     ++late_sample_stops_;
     const double held_ms =
@@ -339,11 +433,16 @@ void MotionEngine::observe(const rt::Measurement& m, PumpOutput& out) {
                             active_ ? std::optional(active_->info.id) : std::nullopt,
                             "emergency stop: servo commands are zero; reset to continue",
                             {}});
-    if (m.mode == rt::LoopMode::fault)
-      out.events.push_back({"fault",
-                            std::nullopt,
-                            "fault: a joint left its range or its following error limit; reset to continue",
-                            {}});
+    if (m.mode == rt::LoopMode::fault) {
+      out.events.push_back(
+          {"fault",
+           std::nullopt,
+           zone_fault_message_.empty()
+               ? std::string("fault: a joint left its range or its following error limit; reset to continue")
+               : zone_fault_message_,
+           {}});
+      zone_fault_message_.clear();
+    }
     if ((previous == rt::LoopMode::estop || previous == rt::LoopMode::fault) &&
         m.mode == rt::LoopMode::hold) {
       out.events.push_back({"reset", std::nullopt, "reset: holding where the arm is", {}});

@@ -33,6 +33,7 @@ void MotionEngine::accept_increment(Active& motion, const Increment& increment) 
   }
   const Vec3 from = motion.live_planner->queued() > 0 ? motion.last_target : motion.live_planner->position();
   const double step = check_step(from, increment);
+  check_increment_zones(from, increment);
   motion.live_planner->add(increment.seq, increment.position, increment.velocity_m_s,
                            increment.policy == planner::Policy::move_and_wait);
   motion.last_seq = increment.seq;
@@ -65,6 +66,7 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment) {
     require_can_start();
     // Validate against a scratch planner first so that a refused first increment opens nothing.
     check_step(kinematics_.forward(hold_position()), increment);
+    check_increment_zones(kinematics_.forward(hold_position()), increment);
     planner::LivePlanner probe(kinematics_, limits_, robot_.control_period_s);
     probe.reset(hold_position());
     probe.add(increment.seq, increment.position, increment.velocity_m_s, false);

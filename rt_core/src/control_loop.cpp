@@ -77,6 +77,7 @@ void ControlLoop::handle_command(const Command& command) noexcept {
       remaining_ = 0;
       return;
     case CommandType::reset:
+      fault_after_stop_ = false;
       if (mode_ == LoopMode::estop || mode_ == LoopMode::fault) {
         q_ref_ = q_;  // hold where the arm came to rest, never jump back
         qd_ref_ = JointArray{};
@@ -111,7 +112,49 @@ void ControlLoop::advance_stop_ramp() noexcept {
     qd_ref_[i] = next;
     moving = moving || next != 0.0;
   }
-  if (!moving) mode_ = LoopMode::hold;
+  if (!moving) {
+    mode_ = fault_after_stop_ ? LoopMode::fault : LoopMode::hold;
+    fault_after_stop_ = false;
+  }
+}
+
+bool ControlLoop::outside_zones() const noexcept {
+  const ZoneGuard& z = config_.zones;
+  std::array<double, 3> x{};
+  z.forward(z.context, q_, x);
+  const double m = z.margin_m;
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (x[i] < z.workspace_min[i] - m || x[i] > z.workspace_max[i] + m) return true;
+  }
+  for (uint32_t k = 0; k < z.keep_out_count; ++k) {
+    const ZoneGuard::Box& b = z.keep_out[k];
+    bool inside = true;
+    for (std::size_t i = 0; i < 3; ++i) inside = inside && x[i] > b.min[i] + m && x[i] < b.max[i] - m;
+    if (inside) return true;
+  }
+  return false;
+}
+
+void ControlLoop::guard_zones() noexcept {
+  if (!config_.zones.enabled || config_.zones.forward == nullptr) return;
+  if (mode_ == LoopMode::estop || mode_ == LoopMode::fault) return;
+  const bool outside = outside_zones();
+  if (!zone_armed_) {
+    zone_armed_ = !outside;  // an arm that starts outside may move back in
+    return;
+  }
+  if (!outside || fault_after_stop_) return;
+  flags_ |= kZoneStop;
+  ++zone_stops_;
+  zone_armed_ = false;
+  cancelled_tag_ = active_tag_;
+  if (mode_ == LoopMode::track || mode_ == LoopMode::stopping) {
+    begin_stop();
+    fault_after_stop_ = true;
+  } else {
+    mode_ = LoopMode::fault;  // pushed out while holding: nothing to decelerate
+    remaining_ = 0;
+  }
 }
 
 bool ControlLoop::at_rest(const JointArray& qd) noexcept {
@@ -218,6 +261,7 @@ void ControlLoop::cycle(const CycleTiming& timing) noexcept {
   } else if (mode_ == LoopMode::stopping) {
     advance_stop_ramp();
   }
+  guard_zones();
   if ((mode_ == LoopMode::track || mode_ == LoopMode::hold || mode_ == LoopMode::stopping) && check_fault()) {
     mode_ = LoopMode::fault;
     cancelled_tag_ = active_tag_;

@@ -70,7 +70,7 @@ test('a low-level motion that starts exactly where the arm stands runs to its en
     const info = await runToEnd(low);
     console.log(`low ${policy} from ${(d * 1e6).toFixed(2)} µm of its first waypoint: ${info.status}, ${info.summary.completion_time_s} s, increments ${info.summary.increments}`);
     assert.ok(d < 1e-5, `the arm stood at the first waypoint (${d} m)`);
-    assert.equal(info.status, 'done');
+    assert.equal(info.status, 'done', info.message);
     assert.deepEqual(info.summary.increments, [14, 17, 15]);
     assert.equal(info.summary.approach_duration_s, 0);
   }
@@ -117,4 +117,42 @@ test('a stopped motion reports the distance it moved, and its path while it ran'
   assert.equal(info.status, 'stopped');
   assert.ok(info.summary.distance_m < info.path_length_m * 0.8 && info.summary.distance_m > 0.005);
   assert.equal(info.path, undefined, 'the path is for running motions only');
+});
+
+test('safety zones: GET /robot lists them; a path or an increment that crosses one is refused with 422 naming it, and nothing moves', async () => {
+  // A robot with a keep-out box right beside its home pose.
+  const robotFile = path.join(s.dir, 'robot-zoned.json');
+  const robotJson = JSON.parse(fs.readFileSync(path.join(SOURCE_DIR, 'config/robot.json'), 'utf8'));
+  robotJson.safety = { workspace: { min: [-0.55, -0.55, 0.2], max: [0.55, 0.55, 0.8] },
+    keep_out: [{ name: 'fixture', min: [0.37, -0.02, 0.32], max: [0.41, 0.02, 0.36] }], margin_m: 0.005 };
+  fs.writeFileSync(robotFile, JSON.stringify(robotJson));
+  const z = await startServer({ config: { paths: { robot_config: robotFile } } });
+  try {
+    assert.equal((await api(z, 'POST', '/api/v1/lock', { token: TOKENS.operator, body: {} })).status, 200);
+    const robot = (await api(z, 'GET', '/api/v1/robot', { token: TOKENS.observer })).json;
+    assert.deepEqual(robot.safety.keep_out.map((b) => b.name), ['fixture']);
+    assert.deepEqual(robot.safety.workspace.min, [-0.55, -0.55, 0.2]);
+    const before = (await api(z, 'GET', '/api/v1/state', { token: TOKENS.observer })).json;
+    const plan = await api(z, 'POST', '/api/v1/plans', { token: TOKENS.operator,
+      body: { mode: 'high', waypoints: [[0.3, 0.0, 0.3], [0.39, 0.0, 0.34]], velocity: 0.05 } });
+    assert.equal(plan.status, 422, plan.body);
+    assert.equal(plan.json.error.code, 'safety_zone');
+    assert.match(plan.json.error.message, /waypoint 2 .* is inside keep-out zone 'fixture'/);
+    const leg = await api(z, 'POST', '/api/v1/motions', { token: TOKENS.operator,
+      body: { mode: 'high', waypoints: [[0.35, 0.0, 0.34], [0.43, 0.0, 0.34]], velocity: 0.05 } });
+    assert.equal(leg.status, 422, leg.body);
+    assert.match(leg.json.error.message, /leg 1 \(waypoint 1 to 2\) passes .* keep-out zone 'fixture'/);
+    const below = await api(z, 'POST', '/api/v1/plans', { token: TOKENS.operator,
+      body: { mode: 'low', waypoints: [[0.3, 0.0, 0.3], [0.3, 0.0, 0.15]], velocity: 0.05 } });
+    assert.equal(below.status, 422, below.body);
+    assert.match(below.json.error.message, /waypoint 2 .* outside the workspace \(z below 0.200 m\)/);
+    const inc = await api(z, 'POST', '/api/v1/increments', { token: TOKENS.operator,
+      body: { seq: (before.increments?.last_seq ?? 0) + 1, position: [0.39, 0.0, 0.34], velocity: 0.02 } });
+    assert.equal(inc.status, 422, inc.body);
+    assert.equal(inc.json.error.code, 'safety_zone');
+    await sleep(200);
+    const after = (await api(z, 'GET', '/api/v1/state', { token: TOKENS.observer })).json;
+    assert.ok(Math.hypot(...after.x.map((v, i) => v - before.x[i])) < 1e-4, 'nothing moved');
+    assert.equal(after.motion_id ?? null, null, 'no motion opened');
+  } finally { assert.equal(await z.stop(), 0); }
 });

@@ -108,7 +108,8 @@ TEST(RobotConfig, EveryMissingFieldIsNamed) {
   collect_fields(shipped, "", "", fields);
   int checked = 0;
   for (const auto& [pointer, dotted] : fields) {
-    if (dotted == "description") continue;  // documentation only
+    if (dotted == "description") continue;                            // documentation only
+    if (dotted == "safety" || dotted == "safety.keep_out") continue;  // optional: no zones, no keep-outs
     const nlohmann::json::json_pointer path(pointer);
     nlohmann::json document = shipped;
     document.at(path.parent_pointer()).erase(path.back());
@@ -188,6 +189,24 @@ TEST(RobotConfig, TwoJointsAreRejected) {
   nlohmann::json document = shipped_json();
   document["joints"].erase(2);
   EXPECT_NE(error_of(document).find("field 'joints' must be an array of 3 joints"), std::string::npos);
+}
+
+TEST(RobotConfig, SafetyZonesAreOptionalAndABadBoxIsNamed) {
+  nlohmann::json document = shipped_json();
+  const auto shipped = RobotConfig::from_json_text(document.dump());
+  EXPECT_TRUE(shipped.safety.enabled);
+  EXPECT_EQ(shipped.safety.keep_out.size(), 1u);
+  document.erase("safety");
+  EXPECT_FALSE(RobotConfig::from_json_text(document.dump()).safety.enabled);
+  document = shipped_json();
+  document["safety"]["keep_out"][0]["max"][2] = -1.0;
+  EXPECT_NE(error_of(document).find("field 'safety.keep_out[0].max' must be greater than min"),
+            std::string::npos)
+      << error_of(document);
+  document = shipped_json();
+  document["safety"]["workspace"]["min"] = {0.0, 0.0};
+  EXPECT_NE(error_of(document).find("field 'safety.workspace.min' must be [x, y, z]"), std::string::npos)
+      << error_of(document);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <string>
 
+#include "telerobot/core/safety_zones.hpp"
 #include "telerobot/rt/types.hpp"
 
 namespace telerobot::arm {
@@ -74,6 +75,7 @@ struct RobotConfig {
   JointArray home{};
   DynamicsConfig dynamics{};
   ServoConfig servo{};
+  core::SafetyZones safety{};  // optional "safety" section
 
   JointArray max_velocity() const;
   JointArray max_acceleration() const;

@@ -4,16 +4,20 @@
 // time, LockstepSystem for as-fast-as-possible deterministic runs).
 #include <memory>
 
+#include "telerobot/arm/kinematics.hpp"
 #include "telerobot/arm/simulated_arm.hpp"
 #include "telerobot/rt/control_loop.hpp"
 
 namespace telerobot::control {
 
-rt::LoopConfig make_loop_config(const arm::RobotConfig& robot);
+// `kinematics` (kept alive by the caller) lets the loop check the safety zones; without it
+// the loop does not.
+rt::LoopConfig make_loop_config(const arm::RobotConfig& robot, const arm::Kinematics* kinematics = nullptr);
 
 struct LocalLoop {
   LocalLoop(const arm::RobotConfig& robot, const arm::JointArray& q0);
   std::unique_ptr<rt::LoopFifos> fifos;
+  std::unique_ptr<arm::Kinematics> kinematics;  // the zone guard's forward kinematics
   arm::SimulatedArm arm;
   rt::ControlLoop loop;
 };

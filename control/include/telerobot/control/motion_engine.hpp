@@ -97,6 +97,7 @@ class MotionEngine {
   void track(Active& motion, const rt::Measurement& m, const Vec3& x_ref, const Vec3& x, PumpOutput& out);
   void close_motion(MotionStatus status, const std::string& message, PumpOutput& out);
   void increment_done(Active& motion, uint64_t seq, PumpOutput& out);
+  void check_increment_zones(const Vec3& from, const Increment& increment) const;
   void accept_increment(Active& motion, const Increment& increment);
   ControllerState controller_state(const rt::Measurement& m) const noexcept;
   void push_command(const rt::Command& command);
@@ -117,6 +118,7 @@ class MotionEngine {
   std::vector<Event> pending_events_;
   uint64_t underruns_ = 0;
   uint64_t late_sample_stops_ = 0;
+  std::string zone_fault_message_;  // set when the loop reports a safety-zone stop
   bool stop_pending_ = false;
   uint32_t commands_pushed_ = 0;  // compared with Measurement::commands
   uint32_t stop_command_ = 0;     // commands_pushed_ once the last stop was pushed

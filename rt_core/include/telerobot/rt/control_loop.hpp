@@ -35,6 +35,8 @@ class ControlLoop {
   uint64_t output_overflows() const noexcept { return output_overflows_; }
   // Motions ended in a controlled stop because their samples came too late.
   uint64_t late_sample_stops() const noexcept { return late_sample_stops_; }
+  // Times the measured end effector left the safety zones.
+  uint64_t zone_stops() const noexcept { return zone_stops_; }
   const JointArray& setpoint() const noexcept { return q_ref_; }
 
  private:
@@ -47,6 +49,8 @@ class ControlLoop {
   void discard_cancelled() noexcept;
   static constexpr int kMaxDiscardPerCycle = 512;
   bool check_fault() noexcept;
+  bool outside_zones() const noexcept;
+  void guard_zones() noexcept;
   JointArray to_dac(const JointArray& u, DacArray& codes) const noexcept;
 
   LoopConfig config_;
@@ -76,6 +80,9 @@ class ControlLoop {
   uint32_t late_periods_ = 0;  // consecutive periods without a sample while moving
   uint32_t behind_ = 0;        // samples whose time the loop spent holding the velocity
   uint64_t late_sample_stops_ = 0;
+  bool zone_armed_ = false;        // the point has been inside the zones since the last trip
+  bool fault_after_stop_ = false;  // the controlled stop under way ends in fault
+  uint64_t zone_stops_ = 0;
 };
 
 }  // namespace telerobot::rt

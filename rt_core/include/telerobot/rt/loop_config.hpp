@@ -1,9 +1,26 @@
 #pragma once
 // Everything the control loop needs to know about the arm, in plain numbers. Built from the
 // robot config on the non-real-time side; rt_core itself reads no files.
+#include <array>
+
 #include "telerobot/rt/types.hpp"
 
 namespace telerobot::rt {
+
+// The Cartesian safety zones as the loop checks them every period: plain numbers and a
+// forward-kinematics function (real-time safe, supplied by the arm's side).
+struct ZoneGuard {
+  bool enabled = false;
+  std::array<double, 3> workspace_min{}, workspace_max{};
+  struct Box {
+    std::array<double, 3> min{}, max{};
+  };
+  std::array<Box, 8> keep_out{};
+  uint32_t keep_out_count = 0;
+  double margin_m = 0.01;  // the measured point may stray this far before the loop acts
+  void (*forward)(const void* context, const JointArray& q, std::array<double, 3>& x) noexcept = nullptr;
+  const void* context = nullptr;
+};
 
 struct LoopConfig {
   double period_s = 0.001;
@@ -33,6 +50,9 @@ struct LoopConfig {
   // Samples later than that: the motion ends in a controlled stop on its path, within the
   // joint accelerations (counted: late_sample_stops).
   uint32_t late_sample_hold_periods = 4;
+  // The measured end effector leaves the safety zones by more than their margin: controlled
+  // stop, then fault (reset, then move it back inside). Armed once the point is inside.
+  ZoneGuard zones{};
 };
 
 }  // namespace telerobot::rt

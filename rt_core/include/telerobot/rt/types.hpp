@@ -47,6 +47,7 @@ enum MeasurementFlag : uint32_t {
   kDeadlineMiss = 1u << 2,  // the loop woke later than one period after its deadline
   kSaturated = 1u << 3,     // a velocity command hit its limit
   kLateStop = 1u << 4,      // samples came too late while moving: a controlled stop began
+  kZoneStop = 1u << 5,      // the end effector left the safety zones: controlled stop, then fault
 };
 
 // One cycle of measured data (FIFO_OUTPUT).
