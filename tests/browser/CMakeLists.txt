@@ -13,7 +13,8 @@ endif()
 # console: the console's main flows; operator: E-STOP banner, inputs, plots, jog, observers, phone
 # (issue 11); connection: a killed and restarted server (its own telerobotd).
 # fleet: the fleet page (issue 10), two telerobotd and a mosquitto of its own.
-foreach(name console operator connection fleet)
+# zones: the safety zones in the 3D view and the waypoint editor (issue 8).
+foreach(name console operator connection fleet zones)
   add_test(NAME browser_${name}
     COMMAND ${TELEROBOT_NODE_EXE} --test ${CMAKE_CURRENT_SOURCE_DIR}/${name}.test.mjs
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

@@ -21,6 +21,7 @@ import { MotionPanel } from './motion.js';
 import { Running } from './running.js';
 import { update_controls, why_not_command } from './gate.js';
 import { jog_params } from './bounds.js';
+import { safety_of, describe, rows_of_zone_message } from './zones.js';
 
 const $ = (id) => document.querySelector(`[data-testid="${id}"]`);
 const READOUT_MS = 100;
@@ -28,6 +29,16 @@ const LOG_CAP = 40;
 
 function fmt_m(v) { return Number.isFinite(v) ? `${v.toFixed(4)} m` : '–'; }
 function fmt_rad(v) { return Number.isFinite(v) ? `${v.toFixed(4)} rad (${(v * 180 / Math.PI).toFixed(1)}°)` : '–'; }
+
+/** The motion panel, and a safety_zone refusal marks the rows it names: for a leg ("leg 2 (waypoint 2
+ *  to 3) leaves the workspace"), both of its ends. */
+class Motions extends MotionPanel {
+  show_request_error(context, e) {
+    super.show_request_error(context, e);
+    const rows = e.code === 'safety_zone' ? rows_of_zone_message(e.message) : [];
+    if (rows.length) this.app.editor.mark_rows(rows);
+  }
+}
 
 export class Console {
   /** session: {role, identity}; on_logged_out(reason) when the session ends; need_login(what) while logged out. */
@@ -57,6 +68,7 @@ export class Console {
     this.live = { ring: this.telemetry.ring, label: 'live' };
     this.view = new View3D($('view-3d'), this.links);
     this.view.set_path([], [], { source: 'none' });
+    this.show_zones(safety_of(this.robot));
     this.plots = new Plots({ joints: $('plot-joints'), cartesian: $('plot-cartesian'), speed: $('plot-speed'), error: $('plot-error'), signal: $('plot-signal-chart') },
       this.telemetry.L, this.joint_names, { on_user_zoom: () => this.show_paused(), on_clip: (peak) => this.show_clip(peak) });
     this.build_joint_readout(n);
@@ -89,6 +101,7 @@ export class Console {
 
     this.editor = new WaypointEditor({
       on_change: (ed) => { this.show_waypoints(ed); this.motions?.edited(); },
+      on_input: (ed) => this.show_waypoints(ed),
       get_current_x: () => this.measured_x(),
       on_error: (where, ctx, e) => show_error(where, ctx, e),
       on_ok: () => hide_banner(),
@@ -125,7 +138,7 @@ export class Console {
       on_open: (id, csv) => this.motions.open_record(id, csv), err_el: $('history-error'), filter_el: $('history-filter'),
     });
 
-    this.motions = new MotionPanel(this);
+    this.motions = new Motions(this);
     this.bind_controls();
     bind_keys(this);
     this.update_controls();
@@ -161,7 +174,17 @@ export class Console {
    *  any editor while a motion runs (its path is drawn instead, whoever started it). */
   show_waypoints(ed = this.editor) {
     const hide = this.role === 'observer' || (this.running?.status === 'running' && this.view.path_meta?.source === 'running');
-    this.view.set_waypoints(hide ? [] : ed.points.filter((p) => p.every(Number.isFinite)));
+    this.view.set_waypoints(hide ? [] : ed.points, ed.points.map((p, i) => ed.zone_reason(i) !== null));
+  }
+
+  /** The safety zones in the 3D view and named in its legend (none from a server that has none). */
+  show_zones(safety) {
+    this.view.set_zones(safety);
+    const legend = $('view-zones-legend');
+    legend.hidden = !safety;
+    legend.title = `Safety zones: ${describe(safety)}. Red boxes: keep-out zones; grey wireframe: the workspace. A waypoint in a zone is drawn red.`;
+    const names = (safety?.keep_out ?? []).map((z) => z.name).join(', ');
+    $('view-zones-label').textContent = names ? `keep-out: ${names}` : 'workspace';
   }
 
   // ---- state ----------------------------------------------------------------------------------

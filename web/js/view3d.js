@@ -1,9 +1,11 @@
 // 3D view with three.js: the arm from the measured joint angles, the planned path, the trail of the
-// actual path and the waypoints. Renders on demand from the page's rAF loop, only when something changed.
+// actual path, the waypoints and the safety zones. Renders on demand from the page's rAF loop, only
+// when something changed.
 // Base frame: z up. Own small orbit control, so no module needs an import map.
 
 import * as THREE from '/vendor/three/build/three.module.js';
 import { joint_points } from './kinematics.js';
+import { zone_objects, describe } from './zones.js';
 
 const TRAIL_CAP = 6000;      // points; the trail is a ring, oldest points drop
 const TRAIL_MIN_STEP_M = 5e-4;
@@ -79,6 +81,8 @@ export class View3D {
     el.dataset.pathPoints = '0';
     el.dataset.pathSource = 'none';
     el.dataset.waypoints = '0';
+    el.dataset.waypointsInZone = '';
+    el.dataset.zones = '0';
     el.dataset.frames = '0';
     const kind = webgl_kind();
     if (kind === 'none') {
@@ -333,17 +337,41 @@ export class View3D {
     this.place_camera();
   }
 
-  set_waypoints(points) {
+  /** The safety zones (zones.js safety_of), or null to draw none. */
+  set_zones(safety) {
+    this.el.dataset.zoneNames = (safety?.keep_out ?? []).map((z) => z.name).join(', ');
+    const base = '3D view of the arm, the planned path, the actual path and the waypoints';
+    this.el.setAttribute('aria-label', safety ? `${base}; safety zones: ${describe(safety)}` : base);
+    if (!this.ok) return;
+    if (this.zones) {
+      this.scene.remove(this.zones);
+      this.zones.traverse((o) => { o.geometry?.dispose(); o.material?.map?.dispose(); o.material?.dispose(); });
+    }
+    const { group, boxes } = zone_objects(THREE, safety);
+    this.zones = group;
+    this.scene.add(group);
+    this.el.dataset.zones = String(boxes);
+    this.dirty = true;
+  }
+
+  /** The waypoints, [[x,y,z]...], those not three numbers left out; those with in_zone[i] true (they
+   *  violate a safety zone) larger and red, their numbers (1-based) in data-waypoints-in-zone. */
+  set_waypoints(points, in_zone = []) {
     if (!this.ok) return;
     for (const c of [...this.wp_group.children]) { this.wp_group.remove(c); c.geometry.dispose(); c.material.dispose(); }
+    const flagged = [];
     points.forEach((p, i) => {
-      const m = new THREE.Mesh(new THREE.SphereGeometry(0.007, 14, 10),
-        new THREE.MeshBasicMaterial({ color: i === 0 ? 0x0f5a28 : 0x1d7a3a, depthTest: false, transparent: true, opacity: 0.9 }));
+      if (!p.every(Number.isFinite)) return;
+      const bad = Boolean(in_zone[i]);
+      if (bad) flagged.push(i + 1);
+      const m = new THREE.Mesh(new THREE.SphereGeometry(bad ? 0.01 : 0.007, 14, 10),
+        new THREE.MeshBasicMaterial({ color: bad ? 0xc4141b : i === 0 ? 0x0f5a28 : 0x1d7a3a, depthTest: false, transparent: true, opacity: 0.9 }));
       m.renderOrder = 12;
       m.position.set(p[0], p[1], p[2]);
       this.wp_group.add(m);
     });
-    this.el.dataset.waypoints = String(points.length);
+    this.el.dataset.waypoints = String(this.wp_group.children.length);
+    this.el.dataset.waypointsInZone = flagged.join(',');
     this.dirty = true;
   }
 

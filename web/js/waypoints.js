@@ -1,9 +1,12 @@
 // The motion request editor: waypoint table, parameters, import and export of motion request files.
 // What it shows is what it sends: the request is read from the fields themselves, an empty or
 // non-numeric cell is refused by name, and numbers outside the server's bounds are refused before
-// they go out. The editor is kept in localStorage across reloads.
+// they go out, and so are waypoints in a safety zone (marked in the table as they are typed). The
+// editor is kept in localStorage across reloads.
 
 import { check_range, show_bounds, FieldError } from './bounds.js';
+import { safety_of, zone_violation } from './zones.js';
+import { links_of } from './kinematics.js';
 
 export { FieldError };
 
@@ -33,12 +36,14 @@ function cell_value(inp) {
 }
 
 export class WaypointEditor {
-  constructor({ on_change, get_current_x, on_error, on_ok }) {
+  constructor({ on_change, on_input, get_current_x, on_error, on_ok }) {
     this.points = [];
     this.extra = {};              // fields of an imported file that the editor does not show
     this.bounds = null;           // request_bounds of GET /api/v1/robot
     this.robot = null;
+    this.safety = null;           // zones.js safety_of(robot), null when the server reports none
     this.on_change = on_change;
+    this.on_input = on_input;     // a cell is being typed in (no change event yet)
     this.get_current_x = get_current_x;
     this.on_error = on_error;     // (where, context, err)
     this.on_ok = on_ok;
@@ -50,6 +55,7 @@ export class WaypointEditor {
     this.policy = $('policy-select');
     this.accel = $('accel-input');
     this.err = $('editor-error');
+    this.zone_list = $('zone-warnings');
     this.mode.addEventListener('change', () => { this.show_mode(); this.changed(); });
     for (const el of [this.velocity, this.allowance, this.increment, this.policy, this.accel]) {
       el.addEventListener('change', () => { el.removeAttribute('aria-invalid'); this.changed(); });
@@ -74,7 +80,33 @@ export class WaypointEditor {
   set_bounds(bounds, robot) {
     this.bounds = bounds ?? null;
     this.robot = robot ?? null;
+    this.safety = safety_of(this.robot);
     show_bounds(this.bounds, this.robot);
+    this.mark_zones();
+  }
+
+  /** Why waypoint i (0-based) is in a safety zone ("inside keep-out zone 'base column'"), or null. */
+  zone_reason(i) { return zone_violation(this.points[i], this.safety)?.text ?? null; }
+
+  /** Marks the rows whose waypoint violates a zone, with the reason on the row and under the table. */
+  mark_zones() {
+    const lines = [];
+    [...this.tbody.rows].forEach((tr, i) => {
+      const why = this.zone_reason(i);
+      tr.classList.toggle('zone', why !== null);
+      if (why === null) { delete tr.dataset.zone; tr.removeAttribute('title'); } else {
+        tr.dataset.zone = why;
+        tr.title = `Waypoint ${i + 1} is ${why}.`;
+        const li = document.createElement('li');
+        li.id = `zone-why-${i}`; li.dataset.testid = `zone-warning-${i}`; li.textContent = tr.title;
+        lines.push(li);
+      }
+      for (const inp of tr.querySelectorAll('input')) {
+        inp.setAttribute('aria-invalid', String(why !== null || !Number.isFinite(cell_value(inp))));
+        if (why === null) inp.removeAttribute('aria-describedby'); else inp.setAttribute('aria-describedby', `zone-why-${i}`);
+      }
+    });
+    this.zone_list?.replaceChildren(...lines);
   }
 
   show_mode() {
@@ -106,8 +138,9 @@ export class WaypointEditor {
           const v = cell_value(inp);
           inp.setAttribute('aria-invalid', String(!Number.isFinite(v)));
           this.points[i][k] = v; // an empty cell is empty in the request too: refused, never the old value
+          this.mark_zones();
         };
-        inp.addEventListener('input', sync);
+        inp.addEventListener('input', () => { sync(); this.on_input?.(this); });
         inp.addEventListener('change', () => { sync(); this.changed(); });
         td.appendChild(inp); tr.appendChild(td);
       }
@@ -119,6 +152,7 @@ export class WaypointEditor {
       tr.appendChild(td);
       tb.appendChild(tr);
     });
+    this.mark_zones();
     if (focus_row >= 0) tb.rows[focus_row]?.querySelector('input')?.focus();
     this.changed();
   }
@@ -146,6 +180,20 @@ export class WaypointEditor {
     }));
   }
 
+  /** Throws a FieldError naming the first waypoint in a safety zone and why. A point beyond the
+   *  stretched arm is left to the server: "unreachable" is what is wrong with it, and the server says
+   *  so by name (its row is still marked with the zone while it is edited). */
+  check_zones(waypoints) {
+    const l = links_of(this.robot);
+    const beyond_reach = (p) => Math.hypot(p[0], p[1], p[2] - l.shoulder_height_m) > l.upper_arm_m + l.forearm_m;
+    for (const [i, p] of waypoints.entries()) {
+      const v = zone_violation(p, this.safety);
+      if (!v || beyond_reach(p)) continue;
+      const fix = v.kind === 'workspace' ? 'move it into the workspace' : 'move it out of the zone';
+      throw new FieldError(`Waypoint ${i + 1} is ${v.text}: ${fix}.`, { input: this.tbody.rows[i]?.querySelector('input'), row: i });
+    }
+  }
+
   /** The motion request of API.md, or throws a FieldError saying what is wrong in the editor. */
   request() {
     const b = this.bounds;
@@ -153,6 +201,7 @@ export class WaypointEditor {
     if (this.points.length < 2) throw new FieldError('Add at least two waypoints (the motion goes from the first through the others).');
     if (this.points.length > max_wp) throw new FieldError(`At most ${max_wp} waypoints: this request has ${this.points.length}.`);
     const waypoints = this.read_points();
+    this.check_zones(waypoints);
     const mode = this.mode.value;
     const req = { ...this.extra, mode, waypoints, velocity: check_range(this.velocity, 'Velocity', b?.velocity_m_s, 'm/s') };
     if (mode === 'high') {
