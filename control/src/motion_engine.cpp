@@ -389,10 +389,12 @@ void MotionEngine::observe(const rt::Measurement& m, PumpOutput& out) {
   have_measurement_ = true;
   if (m.flags & rt::kUnderrun) ++underruns_;
   if (m.flags & rt::kZoneStop) {
-    const std::string why = robot_.safety.violation(kinematics_.forward(m.q), robot_.safety.margin_m);
-    zone_fault_message_ = "fault: the end effector left the safety zones by more than " +
-                          std::to_string(robot_.safety.margin_m * 1000.0).substr(0, 4) + " mm at " +
-                          point_text(kinematics_.forward(m.q)) + (why.empty() ? "" : ", " + why) +
+    const Vec3 x = kinematics_.forward(m.q);
+    const std::string why = robot_.safety.violation(x, robot_.safety.margin_m);
+    char margin[32];
+    std::snprintf(margin, sizeof margin, "%.1f mm", robot_.safety.margin_m * 1000.0);
+    zone_fault_message_ = std::string("fault: the end effector left the safety zones by more than ") +
+                          margin + " at " + point_text(x) + (why.empty() ? "" : ", " + why) +
                           "; the arm was brought to a controlled stop. Reset, then move it back inside";
     if (active_ && !active_->stopping) {
       active_->stopping = true;
