@@ -34,6 +34,7 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:history_size=4}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/sanitizers/lsan.supp}
 
+# Each suite is bounded (10 min): a hung suite fails, it never holds CI past its limit.
 integration() {  # dir suites...
   local dir=$1; shift
   [ -x "$normal/bin/telerobotctl" ] || { echo "build $normal first (scripts/setup.sh build)" >&2; exit 2; }
@@ -42,7 +43,7 @@ integration() {  # dir suites...
     log "integration $suite against $dir/bin/telerobotd"
     rm -f "$dir/server-$suite.log"
     TELEROBOTD="$root/$dir/bin/telerobotd" TELEROBOTCTL="$root/$normal/bin/telerobotctl" TELEROBOT_SOURCE_DIR="$root" \
-      TELEROBOT_SERVER_LOG="$root/$dir/server-$suite.log" node --test "tests/integration/$suite.test.mjs" >"$dir/integration-$suite.log" 2>&1 \
+      TELEROBOT_SERVER_LOG="$root/$dir/server-$suite.log" timeout -k 10 600 node --test "tests/integration/$suite.test.mjs" >"$dir/integration-$suite.log" 2>&1 \
       || { failed=1; log "FAILED: $suite (log: $dir/integration-$suite.log)"; tail -60 "$dir/integration-$suite.log"
         grep -E -A30 "ERROR: |runtime error|WARNING: ThreadSanitizer|SUMMARY: " "$dir/server-$suite.log" | head -80; }
     grep -E "^# (pass|fail) " "$dir/integration-$suite.log" | tr '\n' ' ' >&2; echo >&2

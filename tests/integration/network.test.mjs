@@ -113,16 +113,20 @@ test('an operator killed mid-motion (no close frame) at six different points: at
 });
 
 // A TCP proxy that delays every chunk by `oneWayMs` in each direction, keeping their order.
+// Its close() also ends the connections it relays, so a failed test never leaves it holding the process.
 function delayProxy(targetPort, oneWayMs) {
+  const sockets = new Set();
   const server = net.createServer((client) => {
     const upstream = net.connect(targetPort, '127.0.0.1');
+    for (const sock of [client, upstream]) { sockets.add(sock); sock.on('close', () => sockets.delete(sock)); }
     const relay = (from, to) => from.on('data', (d) => setTimeout(() => { if (!to.destroyed) to.write(d); }, oneWayMs));
     relay(client, upstream); relay(upstream, client);
     const end = () => { client.destroy(); upstream.destroy(); };
     client.on('close', () => setTimeout(end, oneWayMs)); upstream.on('close', () => setTimeout(end, oneWayMs));
     client.on('error', end); upstream.on('error', end);
   });
-  return new Promise((r) => server.listen(0, '127.0.0.1', () => r(server)));
+  const close = () => { server.close(); for (const sock of sockets) sock.destroy(); };
+  return new Promise((r) => server.listen(0, '127.0.0.1', () => r({ port: server.address().port, close })));
 }
 
 test('the paper\'s low-level path in blend through a 350 ms round trip takes as long as direct (within 2 %)', async () => {
@@ -135,13 +139,15 @@ test('the paper\'s low-level path in blend through a 350 ms round trip takes as 
     const { stdout } = await exec(TELEROBOTCTL, ['-q', '--url', `https://127.0.0.1:${port}`, '--token', TOKENS.operator, '--ca', s.caPath, 'increments', file]);
     return JSON.parse(stdout);
   };
-  const t0 = Date.now();
-  const ping = await api({ ...s, port: proxy.address().port }, 'GET', '/api/v1/health');
-  const rtt = Date.now() - t0;
-  assert.equal(ping.status, 200);
-  const direct = await run(s.port);
-  const delayed = await run(proxy.address().port);
-  proxy.close();
+  let rtt, direct, delayed;
+  try {
+    const t0 = Date.now();
+    const ping = await api({ ...s, port: proxy.port }, 'GET', '/api/v1/health');
+    rtt = Date.now() - t0;
+    assert.equal(ping.status, 200);
+    direct = await run(s.port);
+    delayed = await run(proxy.port);
+  } finally { proxy.close(); }
   const d = direct.summary.completion_time_s; const p = delayed.summary.completion_time_s;
   console.log(`paper low blend: direct ${d.toFixed(3)} s, through the delay proxy (a request took ${rtt} ms) ${p.toFixed(3)} s (${((p / d - 1) * 100).toFixed(2)} %); stops ${direct.summary.stops} / ${delayed.summary.stops}`);
   assert.deepEqual(delayed.increments, [14, 17, 15]);
@@ -165,8 +171,8 @@ test('5 mm increments at 0.03 m/s (0.17 s each) through a 1 s round trip take as
   await moveTo(legs[0]);
   await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.operator });
   const proxy = await delayProxy(s.port, 500);
-  const delayed = await run(proxy.address().port);
-  proxy.close();
+  let delayed;
+  try { delayed = await run(proxy.port); } finally { proxy.close(); }
   const d = direct.summary.completion_time_s; const p = delayed.summary.completion_time_s;
   console.log(`5 mm blend: direct ${d.toFixed(3)} s (in flight ≤ ${direct.max_in_flight}), 1 s round trip ${p.toFixed(3)} s (${((p / d - 1) * 100).toFixed(2)} %, rtt estimate ${delayed.rtt_s.toFixed(3)} s, in flight ≤ ${delayed.max_in_flight}); stops ${direct.summary.stops} / ${delayed.summary.stops}`);
   assert.ok(delayed.rtt_s >= 0.9, `the operator measured the round trip: ${delayed.rtt_s} s`);
