@@ -22,6 +22,20 @@ void SummaryAccumulator::add(const Vec3& x_ref, const Vec3& x, const JointArray&
   if (cycles_ < kMaxCycles) {
     x_ref_.push_back(x_ref);
     x_.push_back(x);
+    const std::size_t n = x_ref_.size();
+    if (n % kBlock == 1 && n > kBlock) {  // the block of segments ending at this point is complete
+      const std::size_t first = n - 1 - kBlock;
+      Vec3 lo = x_ref_[first], hi = x_ref_[first];
+      for (std::size_t j = first; j < n; ++j) {
+        lo = lo.cwiseMin(x_ref_[j]);
+        hi = hi.cwiseMax(x_ref_[j]);
+      }
+      const Vec3 centre = 0.5 * (lo + hi);
+      double radius = 0.0;
+      for (std::size_t j = first; j < n; ++j) radius = std::max(radius, (x_ref_[j] - centre).norm());
+      blocks_.push_back({centre, radius});
+    }
+    while (contour_.size() + kContourWindowCycles < n) contour_.push_back(contour_at(contour_.size(), n));
   }
   if (deadline_miss) ++deadline_misses_;
   if (cycles_ >= 1) {
@@ -56,12 +70,38 @@ void SummaryAccumulator::add_approach(const Vec3& x) {
   }
 }
 
+double SummaryAccumulator::contour_at(std::size_t k, std::size_t n) const {
+  const double e = (x_[k] - x_ref_[k]).norm();
+  double contour = e;
+  const std::size_t lo = k > kContourWindowCycles ? k - kContourWindowCycles : 0;
+  const std::size_t hi = std::min(n - 1, k + kContourWindowCycles);
+  for (std::size_t j = lo; j < hi;) {
+    const std::size_t b = j / kBlock;
+    if (j % kBlock == 0 && j + kBlock <= hi && b < blocks_.size()) {
+      // Every point of the block's segments is within the sphere: none is nearer than this.
+      const double bound = (x_[k] - blocks_[b].centre).norm() - blocks_[b].radius - 1e-9;
+      if (bound < contour) {
+        for (std::size_t i = j; i < j + kBlock; ++i)
+          contour = std::min(contour, distance_to_segment(x_[k], x_ref_[i], x_ref_[i + 1]));
+      }
+      j += kBlock;
+      continue;
+    }
+    contour = std::min(contour, distance_to_segment(x_[k], x_ref_[j], x_ref_[j + 1]));
+    ++j;
+  }
+  return contour;
+}
+
 void SummaryAccumulator::truncate(std::size_t n) {
   if (n >= cycles_) return;
   cycles_ = n;
   if (x_.size() > n) {
     x_.resize(n);
     x_ref_.resize(n);
+    // Kept: the contours and blocks that use no point past n (finish() redoes the rest).
+    contour_.resize(std::min(contour_.size(), n > kContourWindowCycles ? n - 1 - kContourWindowCycles : 0));
+    blocks_.resize(std::min(blocks_.size(), n > 0 ? (n - 1) / kBlock : 0));
   }
 }
 
@@ -86,17 +126,12 @@ MotionSummary SummaryAccumulator::finish(planner::Mode mode, MotionStatus status
 
   const std::size_t n = x_.size();
   double sum2 = 0.0;
-  constexpr std::ptrdiff_t kWindow = 400;  // cycles searched either side for the contour error
   for (std::size_t k = 0; k < n; ++k) {
     const double e = (x_[k] - x_ref_[k]).norm();
     s.max_tracking_error_m = std::max(s.max_tracking_error_m, e);
     sum2 += e * e;
-    double contour = e;
-    const auto lo =
-        static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, static_cast<std::ptrdiff_t>(k) - kWindow));
-    const std::size_t hi = std::min(n - 1, k + static_cast<std::size_t>(kWindow));
-    for (std::size_t j = lo; j < hi; ++j)
-      contour = std::min(contour, distance_to_segment(x_[k], x_ref_[j], x_ref_[j + 1]));
+    // Computed in add() once the window was complete; the last cycles' windows end at n.
+    const double contour = k < contour_.size() ? contour_[k] : contour_at(k, n);
     s.max_contour_error_m = std::max(s.max_contour_error_m, contour);
   }
   s.rms_tracking_error_m = n > 0 ? std::sqrt(sum2 / static_cast<double>(n)) : 0.0;

@@ -33,10 +33,27 @@ class SummaryAccumulator {
   // Forget the cycles after the first n (the arm resting after the motion ended).
   void truncate(std::size_t n);
 
+  // The contour error of a cycle: its distance to the reference path over this many cycles
+  // either side.
+  static constexpr std::size_t kContourWindowCycles = 400;
+
  private:
+  // Reference segments are grouped in blocks with a bounding sphere, so that the contour
+  // search skips the blocks that cannot be nearer than the best so far (the result is exact).
+  static constexpr std::size_t kBlock = 16;
+  struct Sphere {
+    Vec3 centre;
+    double radius;
+  };
+  double contour_at(std::size_t k, std::size_t n) const;
+
   double period_s_;
   planner::JointLimits limits_;
   std::vector<Vec3> x_ref_, x_;
+  // Computed as cycles come (each once its window is complete), so finish() stays short:
+  // it runs under the engine's lock, at the end of a motion that may have lasted minutes.
+  std::vector<double> contour_;
+  std::vector<Sphere> blocks_;
   std::size_t cycles_ = 0;
   uint64_t deadline_misses_ = 0;
   JointArray q1_{}, q2_{};  // previous two q_ref
