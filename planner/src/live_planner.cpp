@@ -8,8 +8,9 @@
 
 namespace telerobot::planner {
 
-LivePlanner::LivePlanner(const arm::Kinematics& kinematics, const JointLimits& limits, double period_s)
-    : kinematics_(kinematics), scaler_(kinematics, limits, 0.95), period_s_(period_s) {}
+LivePlanner::LivePlanner(const arm::Kinematics& kinematics, const JointLimits& limits, double period_s,
+                         double plan_ahead_s)
+    : kinematics_(kinematics), scaler_(kinematics, limits, 0.95), period_s_(period_s), plan_ahead_s_(plan_ahead_s) {}
 
 void LivePlanner::reset(const JointArray& q) {
   targets_.clear();
@@ -19,6 +20,7 @@ void LivePlanner::reset(const JointArray& q) {
   t_ = 0.0;
   moving_ = false;
   dirty_ = false;
+  planned_ = 0;
   q_ = q;
   p_ = kinematics_.forward(q);
   speed_ = 0.0;
@@ -43,28 +45,40 @@ void LivePlanner::add(uint64_t seq, const Vec3& target, double velocity_m_s, boo
           "increment " + std::to_string(seq) + ": the move to it passes a point where " + why.message);
     }
   }
+  // A plan that ends at rest on the last target must take the new one in; one that stops
+  // short of the queue's end is extended in commit() in time.
+  if (planned_ == targets_.size()) dirty_ = true;
   targets_.push_back({seq, target, velocity_m_s, stop_at_target});
-  dirty_ = true;
 }
 
 void LivePlanner::replan() {
   dirty_ = false;
+  ++replans_;
   std::vector<Vec3> points;
   std::vector<double> speeds;
   std::vector<bool> stops;
+  double nominal_s = 0.0;
+  Vec3 from = p_;
   for (const Target& t : targets_) {
+    if (plan_ahead_s_ > 0.0 && nominal_s >= plan_ahead_s_) break;
     points.push_back(t.point);
     speeds.push_back(t.velocity);
     stops.push_back(t.stop);
+    nominal_s += (t.point - from).norm() / std::max(t.velocity, 1e-6);
+    from = t.point;
   }
+  planned_ = points.size();
   path_ = make_polyline(p_, points, speeds, stops);
   t_ = 0.0;
   hint_ = 0;
   if (path_.empty()) {
-    // Every target is where the arm already is.
-    for (const Target& t : targets_) reached_.push_back({t.seq, committed_ == 0 ? 0 : committed_ - 1});
-    targets_.clear();
+    // Every planned target is where the arm already is.
+    for (std::size_t i = 0; i < planned_; ++i)
+      reached_.push_back({targets_[i].seq, committed_ == 0 ? 0 : committed_ - 1});
+    targets_.erase(targets_.begin(), targets_.begin() + static_cast<std::ptrdiff_t>(planned_));
+    planned_ = 0;
     moving_ = false;
+    if (!targets_.empty()) replan();  // the ones beyond
     return;
   }
   timed_ = scaler_.scale(path_, speed_, [&](int leg) {
@@ -74,12 +88,12 @@ void LivePlanner::replan() {
   double s_end = 0.0;
   std::size_t piece = 0;
   const auto& pieces = path_.pieces();
-  for (std::size_t i = 0; i < targets_.size(); ++i) {
+  for (std::size_t i = 0; i < planned_; ++i) {
     while (piece < pieces.size() && pieces[piece].leg <= static_cast<int>(i)) {
       s_end = pieces[piece].s0 + pieces[piece].length;
       ++piece;
     }
-    targets_[i].reach_time = i + 1 == targets_.size() ? timed_.duration_s() : timed_.time_at(s_end - 1e-12);
+    targets_[i].reach_time = i + 1 == planned_ ? timed_.duration_s() : timed_.time_at(s_end - 1e-12);
   }
   moving_ = true;
 }
@@ -88,6 +102,8 @@ std::size_t LivePlanner::commit(std::size_t count, std::vector<LiveSample>& out)
   if (dirty_) replan();
   std::size_t made = 0;
   while (made < count && moving_) {
+    // Extend the plan over the targets beyond it while half of its look-ahead is still left.
+    if (planned_ < targets_.size() && timed_.duration_s() - t_ < 0.5 * plan_ahead_s_) replan();
     const double t = t_ + period_s_;
     double s = 0.0, s_dot = 0.0;
     const bool last = t >= timed_.duration_s();
@@ -99,12 +115,16 @@ std::size_t LivePlanner::commit(std::size_t count, std::vector<LiveSample>& out)
     t_ = t;
     out.push_back({q_, p_});
     ++made;
-    while (!targets_.empty() && (targets_.front().reach_time <= t + 1e-12 || last)) {
+    while (planned_ > 0 && (targets_.front().reach_time <= t + 1e-12 || last)) {
       reached_.push_back({targets_.front().seq, committed_});
       targets_.pop_front();
+      --planned_;
     }
     ++committed_;
-    if (last) moving_ = false;
+    if (last) {
+      moving_ = false;
+      if (!targets_.empty()) replan();  // cannot happen (extended before): never strand a target
+    }
   }
   return made;
 }

@@ -1,6 +1,7 @@
 // Low-level supervisory control: live increments in both policies.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 
 #include "telerobot/error.hpp"
@@ -110,4 +111,47 @@ TEST(LivePlanner, RefusesAnIncrementOutsideTheWorkspaceAndKeepsTheQueue) {
   live.add(1, origin + Vec3(0.01, 0, 0), 0.02, false);
   EXPECT_THROW(live.add(2, Vec3(0.7, 0.0, 0.3), 0.02, false), Error);
   EXPECT_EQ(live.queued(), 1u);
+}
+
+// A long queue (what an operator with a long round trip keeps in flight) is planned a bounded
+// look-ahead at a time, so a replan costs the same with 13 or 200 targets queued, and the
+// motion is the one planned over the whole queue.
+TEST(LivePlanner, ALongQueueIsPlannedAheadInPiecesAndMovesAsIfPlannedWhole) {
+  Fixture f;
+  const JointLimits limits = robot_limits(f.config);
+  const Vec3 origin(0.227, 0.034, 0.360);
+  LivePlanner bounded(f.kin, limits, 0.001), whole(f.kin, limits, 0.001, 0.0);
+  std::vector<Vec3> targets;
+  for (int k = 1; k <= 40; ++k) targets.push_back(origin + Vec3(0.0, 0.0, -0.005 * k));  // 20 cm down
+  for (int k = 1; k <= 40; ++k) targets.push_back(targets[39] + Vec3(0.0, 0.003 * k, 0.0));  // a corner, 12 cm
+  for (LivePlanner* p : {&bounded, &whole}) {
+    p->reset(f.kin.inverse(origin).q);
+    uint64_t seq = 0;
+    for (const Vec3& t : targets) p->add(++seq, t, 0.03, false);
+  }
+  std::vector<LiveSample> a, b;
+  std::size_t most_planned = 0;
+  while (bounded.commit(1, a) > 0) most_planned = std::max(most_planned, bounded.planned());
+  while (whole.commit(1, b) > 0) {
+  }
+  // About 2 s of the queue: 13 targets of 5 mm or 21 of 3 mm at 0.03 m/s, of the 80.
+  EXPECT_LE(most_planned, 21u) << "the plan covers about 2 s of the queue, not all of it";
+  EXPECT_GT(bounded.replans(), 5u);
+  EXPECT_TRUE(bounded.at_rest());
+  EXPECT_LT((bounded.position() - targets.back()).norm(), 1e-9);
+  ASSERT_NEAR(static_cast<double>(a.size()), static_cast<double>(b.size()), 2.0) << "the same duration";
+  double worst = 0.0;
+  for (std::size_t k = 0; k < std::min(a.size(), b.size()); ++k) worst = std::max(worst, (a[k].x - b[k].x).norm());
+  EXPECT_LT(worst, 2e-5) << "the same motion, sample by sample";
+  std::printf("bounded look-ahead: %zu samples (whole queue %zu), %llu plans, at most %zu targets each, %.2f um apart at worst\n",
+              a.size(), b.size(), static_cast<unsigned long long>(bounded.replans()), most_planned, worst * 1e6);
+  Trajectory t;
+  t.period_s = 0.001;
+  for (const auto& s : a) {
+    t.q.push_back(s.q);
+    t.x.push_back(s.x);
+  }
+  const LimitReport report = check_limits(t, limits);
+  EXPECT_LE(report.peak_acceleration_ratio, 1.0);
+  EXPECT_LE(report.peak_velocity_ratio, 1.0);
 }

@@ -26,7 +26,13 @@ struct ReachedIncrement {
 
 class LivePlanner {
  public:
-  LivePlanner(const arm::Kinematics& kinematics, const JointLimits& limits, double period_s);
+  // The plan covers the queued targets up to `plan_ahead_s` of their nominal time (length at
+  // the assigned velocity) and is extended when less than half of that is left, so a replan
+  // costs the same with 5 targets queued or 250: what lies further ahead cannot change the
+  // samples committed before the extension (the arm brakes well within it). 0: every target.
+  static constexpr double kPlanAheadS = 2.0;
+  LivePlanner(const arm::Kinematics& kinematics, const JointLimits& limits, double period_s,
+              double plan_ahead_s = kPlanAheadS);
 
   // Forget every target and rest at q.
   void reset(const JointArray& q);
@@ -43,6 +49,10 @@ class LivePlanner {
 
   bool at_rest() const noexcept { return targets_.empty() && !moving_; }
   std::size_t queued() const noexcept { return targets_.size(); }
+  // Targets the current plan reaches (the rest are queued beyond it); for tests.
+  std::size_t planned() const noexcept { return planned_; }
+  // Plans made so far; for tests and benchmarks.
+  uint64_t replans() const noexcept { return replans_; }
   uint64_t committed() const noexcept { return committed_; }
   const Vec3& position() const noexcept { return p_; }
   const JointArray& joints() const noexcept { return q_; }
@@ -60,7 +70,10 @@ class LivePlanner {
   const arm::Kinematics& kinematics_;
   TimeScaler scaler_;
   double period_s_;
+  double plan_ahead_s_;
   std::deque<Target> targets_;
+  std::size_t planned_ = 0;  // targets_[0, planned_) are on the current plan
+  uint64_t replans_ = 0;
   std::vector<ReachedIncrement> reached_;
   Path path_;
   TimedPath timed_;
