@@ -50,7 +50,8 @@ export class Running {
       this.mode = m.mode ?? null;
       if (Number.isFinite(m.progress)) this.progress = Math.max(this.progress, m.progress);
       if (m.status && m.status !== 'running' && m.status !== 'queued') this.status = m.status;
-      if (Array.isArray(m.path) && m.path.length > 1) this.app.view.set_path(m.path, [], { source: 'running', id });
+      // The motion may have ended while its path was fetched: the label says how it stands now.
+      if (Array.isArray(m.path) && m.path.length > 1) this.app.view.set_path(m.path, [], { source: 'running', id, status: this.status });
       this.app.show_waypoints();
       this.render();
       this.app.update_controls();

@@ -276,9 +276,10 @@ export class View3D {
   }
 
   /** The path drawn in blue, [[x,y,z]...] (empty to clear), and its approach dashed before it.
-   *  meta: {source: 'plan' | 'running' | 'none', id} says what it is, for the label under the view. */
+   *  meta: {source: 'plan' | 'running' | 'none', id, status} says what it is, for the label under the view
+   *  (status: how a running motion stands, 'running' unless it has already ended). */
   set_path(points, approach = [], meta = { source: points.length ? 'plan' : 'none' }) {
-    this.path_meta = { ...meta, status: meta.source === 'running' ? 'running' : null };
+    this.path_meta = { ...meta, status: meta.source === 'running' ? (meta.status ?? 'running') : null };
     this.show_path_label();
     if (!this.ok) return;
     const arr = new Float32Array(Math.max(points.length, 1) * 3);
