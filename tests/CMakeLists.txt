@@ -45,6 +45,13 @@ if(TARGET telerobotctl)
   set_tests_properties(telerobotctl_links_only_core_and_wire PROPERTIES LABELS unit)
 endif()
 
+# telerobot-bench-plan, briefly: its JSON has the four cases with their figures (a smoke
+# test; the speed is what the benchmark prints, never a pass/fail criterion).
+add_test(NAME bench_plan_prints_four_cases
+  COMMAND ${CMAKE_COMMAND} -DBENCH=$<TARGET_FILE:telerobot-bench-plan>
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_plan.cmake)
+set_tests_properties(bench_plan_prints_four_cases PROPERTIES LABELS unit TIMEOUT 300)
+
 if(TELEROBOT_BUILD_SERVER AND TARGET telerobot::server)
   add_subdirectory(fuzz)
 endif()
