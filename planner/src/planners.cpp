@@ -133,6 +133,8 @@ Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& 
   const auto steps = static_cast<std::size_t>(std::ceil(duration / period));
   const double T = static_cast<double>(steps) * period;
   const double ta = T / 3.0, vpeak = 1.5 / T, acc = vpeak / ta;
+  trajectory.q.reserve(steps + 1);
+  trajectory.x.reserve(steps + 1);
   for (std::size_t k = 0; k <= steps; ++k) {
     const double t = static_cast<double>(k) * period;
     double sigma;
