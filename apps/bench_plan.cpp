@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -90,6 +91,12 @@ uint64_t fingerprint(const control::PlanResult& plan) {
   return h;
 }
 
+double thread_cpu_us() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
+}
+
 double percentile(std::vector<double> sorted, double p) {
   std::sort(sorted.begin(), sorted.end());
   const auto rank = static_cast<std::size_t>(std::ceil(p * static_cast<double>(sorted.size())));
@@ -120,6 +127,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.001, 0.5));
   app.add_option("--max-step", max_step, "longest step of the random paths (m)")
       ->check(CLI::Range(0.001, 0.5));
+  std::vector<std::string> only;
+  app.add_option("--case", only, "run only these cases (paper, random-10, random-100, random-1000)");
   CLI11_PARSE(app, argc, argv);
   if (max_step < min_step) max_step = min_step;
 
@@ -150,32 +159,40 @@ int main(int argc, char** argv) {
 
     control::json out_cases = control::json::array();
     for (const Case& c : cases) {
+      if (!only.empty() && std::find(only.begin(), only.end(), c.name) == only.end()) continue;
       const control::PlanResult first = engine.plan(c.request, from);  // untimed: warms the caches
-      std::vector<double> us;
+      std::vector<double> us, cpu_us;
       us.reserve(static_cast<std::size_t>(iterations));
+      cpu_us.reserve(static_cast<std::size_t>(iterations));
       for (int i = 0; i < iterations; ++i) {
+        const double cpu_began = thread_cpu_us();
         const auto began = std::chrono::steady_clock::now();
         const control::PlanResult plan = engine.plan(c.request, from);
         const auto ended = std::chrono::steady_clock::now();
+        cpu_us.push_back(thread_cpu_us() - cpu_began);
         us.push_back(std::chrono::duration<double, std::micro>(ended - began).count());
         if (plan.motion.size() != first.motion.size())
           throw std::runtime_error("the plan changed between runs");
       }
       char print[17];
       std::snprintf(print, sizeof print, "%016llx", static_cast<unsigned long long>(fingerprint(first)));
-      out_cases.push_back({{"name", c.name},
-                           {"waypoints", c.request.waypoints.size()},
-                           {"velocity_m_s", c.request.velocity_m_s},
-                           {"path_length_m", first.path_length_m},
-                           {"planned_duration_s", first.planned_duration_s},
-                           {"samples", first.approach.size() + first.motion.size()},
-                           {"fingerprint", print},
-                           {"iterations", iterations},
-                           {"plan_us",
-                            {{"p50", percentile(us, 0.50)},
-                             {"p99", percentile(us, 0.99)},
-                             {"p999", percentile(us, 0.999)},
-                             {"max", *std::max_element(us.begin(), us.end())}}}});
+      out_cases.push_back(
+          {{"name", c.name},
+           {"waypoints", c.request.waypoints.size()},
+           {"velocity_m_s", c.request.velocity_m_s},
+           {"path_length_m", first.path_length_m},
+           {"planned_duration_s", first.planned_duration_s},
+           {"samples", first.approach.size() + first.motion.size()},
+           {"fingerprint", print},
+           {"iterations", iterations},
+           {"plan_us",
+            {{"p50", percentile(us, 0.50)},
+             {"p99", percentile(us, 0.99)},
+             {"p999", percentile(us, 0.999)},
+             {"max", *std::max_element(us.begin(), us.end())}}},
+           // CPU time of the planning thread: on a shared machine, the wall
+           // time less the time other processes held the core.
+           {"plan_cpu_us", {{"p50", percentile(cpu_us, 0.50)}, {"p99", percentile(cpu_us, 0.99)}}}});
     }
     const control::json out = {{"mode", mode}, {"seed", seed}, {"cases", out_cases}};
     std::cout << out.dump(2) << std::endl;
