@@ -462,12 +462,17 @@ void TimeScaler::sample(const Path& path, const TimedPath& timed, double period_
 
 void finish(Trajectory& trajectory) {
   const std::size_t n = trajectory.q.size();
-  trajectory.qd.assign(n, JointArray{});
+  // Written once (assign() would zero every element before it is computed).
+  trajectory.qd.clear();
+  trajectory.qd.reserve(n);
   for (std::size_t k = 0; k + 1 < n; ++k) {
+    JointArray qd{};
     for (std::size_t i = 0; i < 3; ++i) {
-      trajectory.qd[k][i] = (trajectory.q[k + 1][i] - trajectory.q[k][i]) / trajectory.period_s;
+      qd[i] = (trajectory.q[k + 1][i] - trajectory.q[k][i]) / trajectory.period_s;
     }
+    trajectory.qd.push_back(qd);
   }
+  if (n > 0) trajectory.qd.push_back(JointArray{});
 }
 
 LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits) {
