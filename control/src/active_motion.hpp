@@ -19,6 +19,7 @@ struct MotionEngine::Active {
   std::size_t pushed = 0;             // samples pushed into FIFO_INPUT
   std::optional<planner::LivePlanner> live_planner;
   std::optional<planner::LiveSample> tail;  // held back until its successor gives its velocity
+  int64_t awaited_arrival_ns = 0;           // arrival of the increment the arm waits for (latency figures)
   std::unique_ptr<SimulatedOperator> op;
   std::deque<std::pair<uint64_t, uint64_t>> done_at;  // (stream index, seq)
   std::vector<int> increments;

@@ -1,7 +1,13 @@
 #include "telerobot/control/controller.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <ctime>
 #include <mutex>
 #include <thread>
 
@@ -11,6 +17,14 @@
 #include "telerobot/rt/rt_thread.hpp"
 
 namespace telerobot::control {
+namespace {
+// The real-time thread's clock (CLOCK_MONOTONIC), for the wire-to-cycle latency figures.
+int64_t monotonic_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+}  // namespace
 
 struct Controller::Impl {
   explicit Impl(ControllerOptions o)
@@ -57,8 +71,19 @@ struct Controller::Impl {
       }
       deliver(out);
       rounds.fetch_add(1, std::memory_order_relaxed);
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      // A round every 2 ms, or at once when an increment came in.
+      std::unique_lock wake_lock(wake_mutex);
+      wake_cv.wait_for(wake_lock, std::chrono::milliseconds(2), [this] { return woken; });
+      woken = false;
     }
+  }
+
+  void wake_pump() {
+    {
+      std::lock_guard wake_lock(wake_mutex);
+      woken = true;
+    }
+    wake_cv.notify_one();
   }
 
   ControllerOptions options;
@@ -66,6 +91,9 @@ struct Controller::Impl {
   MotionEngine engine;
   rt::RtThread thread;
   mutable std::mutex mutex;
+  std::mutex wake_mutex;  // for the pump's wake-up only
+  std::condition_variable wake_cv;
+  bool woken = false;
   std::thread pump;
   std::atomic<bool> quit{false};
   std::atomic<uint64_t> rounds{0};
@@ -90,6 +118,15 @@ void Controller::start() {
   impl_->thread.start();
   impl_->started = true;
   impl_->pump = std::thread([this] { impl_->pump_loop(); });
+  // The feeder keeps the loop's input FIFO ahead: when the loop runs real-time, so does the
+  // feeder, just below it, so a busy machine does not starve it into late samples (it sleeps
+  // between rounds and holds the engine's lock only briefly). Without the privilege it stays a
+  // normal thread, as the loop does.
+  if (impl_->thread.realtime()) {
+    sched_param sp{};
+    sp.sched_priority = std::max(1, impl_->options.rt_priority - 10);
+    pthread_setschedparam(impl_->pump.native_handle(), SCHED_FIFO, &sp);
+  }
 }
 
 void Controller::step(std::size_t cycles) {
@@ -184,9 +221,15 @@ MotionInfo Controller::start_motion(const planner::MotionRequest& request, const
 }
 
 IncrementAck Controller::submit_increment(const Increment& increment, const Gate& gate) {
-  std::lock_guard lock(impl_->mutex);
-  if (gate) gate();
-  return impl_->engine.submit_increment(increment);
+  const int64_t arrival = monotonic_ns();
+  IncrementAck ack;
+  {
+    std::lock_guard lock(impl_->mutex);
+    if (gate) gate();
+    ack = impl_->engine.submit_increment(increment, arrival);
+  }
+  impl_->wake_pump();  // plan it now, not at the pump's next round
+  return ack;
 }
 
 void Controller::halt_live(const std::string& reason) {
@@ -202,6 +245,7 @@ void Controller::stop() {
 void Controller::estop() noexcept {
   // The estop line is an atomic in the FIFOs: raising it needs no lock, and the pump marks
   // the running motion as stopped by it.
+  impl_->local.fifos->estop_arrival_ns.store(monotonic_ns(), std::memory_order_relaxed);
   impl_->local.fifos->estop_requests.fetch_add(1, std::memory_order_release);
 }
 
@@ -270,6 +314,10 @@ LoopMetrics Controller::metrics() const {
   };
   fill(s.wake_latency, m.wake_latency_us);
   fill(s.compute, m.compute_us);
+  fill(s.increment_to_cycle, m.increment_to_cycle_us);
+  fill(s.estop_to_cycle, m.estop_to_cycle_us);
+  m.increment_to_cycle_samples = s.increment_to_cycle.count();
+  m.estop_to_cycle_samples = s.estop_to_cycle.count();
   return m;
 }
 

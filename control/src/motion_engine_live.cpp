@@ -25,7 +25,7 @@ double check_step(const Vec3& from, const Increment& increment) {
 }
 }  // namespace
 
-void MotionEngine::accept_increment(Active& motion, const Increment& increment) {
+void MotionEngine::accept_increment(Active& motion, const Increment& increment, int64_t arrival_ns) {
   if (increment.seq <= motion.last_seq) {
     throw Error(ErrorKind::conflict, "stale_increment",
                 "increment " + std::to_string(increment.seq) + " is not newer than " +
@@ -34,9 +34,13 @@ void MotionEngine::accept_increment(Active& motion, const Increment& increment) 
   const Vec3 from = motion.live_planner->queued() > 0 ? motion.last_target : motion.live_planner->position();
   const double step = check_step(from, increment);
   check_increment_zones(from, increment);
+  // The arm waits for this one: its first sample is the time from the wire to the loop.
+  const bool awaited = motion.live_planner->at_rest() && !motion.tail &&
+                       static_cast<std::size_t>(motion.last_index + 1) >= motion.pushed;
   motion.live_planner->add(increment.seq, increment.position, increment.velocity_m_s,
                            increment.policy == planner::Policy::move_and_wait);
   motion.last_seq = increment.seq;
+  if (awaited && arrival_ns != 0) motion.awaited_arrival_ns = arrival_ns;
   if (!motion.op) {
     motion.info.path_length_m += step;
     motion.increments = {static_cast<int>(++motion.accepted)};
@@ -46,7 +50,7 @@ void MotionEngine::accept_increment(Active& motion, const Increment& increment) 
   motion.settled = false;
 }
 
-IncrementAck MotionEngine::submit_increment(const Increment& increment) {
+IncrementAck MotionEngine::submit_increment(const Increment& increment, int64_t arrival_ns) {
   if (last_.mode == rt::LoopMode::estop || last_.mode == rt::LoopMode::fault) {
     throw Error(ErrorKind::conflict, "estop_active",
                 "the controller is in emergency stop or fault; reset first");
@@ -77,7 +81,7 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment) {
     motion.live_planner->reset(hold_position());
     motion.waypoints.push_back(kinematics_.forward(hold_position()));
   }
-  accept_increment(*active_, increment);
+  accept_increment(*active_, increment, arrival_ns);
   return {increment.seq, active_->live_planner->queued() + active_->done_at.size()};
 }
 
@@ -121,9 +125,11 @@ std::size_t MotionEngine::feed_live(Active& motion, PumpOutput& out) {
     sp.qd = qd;
     sp.motion_tag = motion.tag;
     sp.index = static_cast<uint32_t>(motion.pushed);
+    sp.arrival_ns = motion.awaited_arrival_ns;
     if (fifos_.input.push(sp)) {
       ++motion.pushed;
       ++fresh;
+      motion.awaited_arrival_ns = 0;
     }
   };
   for (const auto& s : fresh_samples) {

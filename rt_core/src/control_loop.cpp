@@ -179,6 +179,7 @@ void ControlLoop::next_reference() noexcept {
     }
     behind_ = 0;
     late_periods_ = 0;
+    if (sample.arrival_ns != 0 && !acted_.estop) acted_ = {sample.arrival_ns, false};
     q_ref_ = sample.q;
     qd_ref_ = sample.qd;
     index_ = sample.index;
@@ -243,9 +244,11 @@ JointArray ControlLoop::to_dac(const JointArray& u, DacArray& codes) const noexc
 
 void ControlLoop::cycle(const CycleTiming& timing) noexcept {
   flags_ = timing.skipped_periods > 0 ? kDeadlineMiss : 0u;
+  acted_ = Acted{};
   const uint32_t estops = fifos_.estop_requests.load(std::memory_order_acquire);
   if (estops != estop_seen_) {
     estop_seen_ = estops;
+    acted_ = {fifos_.estop_arrival_ns.load(std::memory_order_relaxed), true};
     handle_command(Command{CommandType::estop, 0, 0, 0.0});
   }
   Command command;

@@ -166,6 +166,8 @@ void RtThread::run() noexcept {
     previous_compute = static_cast<int32_t>(done - woke);
     stats_.wake_latency.add(latency);
     stats_.compute.add(done - woke);
+    if (const ControlLoop::Acted a = loop_.acted(); a.arrival_ns > 0)
+      (a.estop ? stats_.estop_to_cycle : stats_.increment_to_cycle).add(done - a.arrival_ns);
     stats_.cycles.fetch_add(1, std::memory_order_relaxed);
     next += period_ns_;
   }

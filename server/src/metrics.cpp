@@ -82,6 +82,18 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
             loop.wake_latency_us);
   quantiles(o, "telerobot_control_compute_microseconds", "Loop compute time over the recent window.",
             loop.compute_us);
+  quantiles(o, "telerobot_increment_to_cycle_microseconds",
+            "From an increment the arm waited for reaching the controller to the end of the cycle that "
+            "executed its first sample, since start.",
+            loop.increment_to_cycle_us);
+  family(o, "telerobot_increment_to_cycle_samples_total", "counter", "Increments timed to the cycle.");
+  o << "telerobot_increment_to_cycle_samples_total " << loop.increment_to_cycle_samples << '\n';
+  quantiles(o, "telerobot_estop_to_cycle_microseconds",
+            "From an estop request reaching the controller to the end of the cycle that zeroed the servo "
+            "commands, since start.",
+            loop.estop_to_cycle_us);
+  family(o, "telerobot_estop_to_cycle_samples_total", "counter", "Estops timed to the cycle.");
+  o << "telerobot_estop_to_cycle_samples_total " << loop.estop_to_cycle_samples << '\n';
 
   family(o, "telerobot_connections_open", "gauge", "Open TCP connections.");
   o << "telerobot_connections_open " << connections_open.load() << '\n';

@@ -13,11 +13,12 @@ add_test(NAME integration_npm_deps
 set_tests_properties(integration_npm_deps PROPERTIES FIXTURES_SETUP telerobot_npm LABELS integration)
 
 # mqtt (issue 10) starts its own mosquitto (Debian's) on a free loopback port.
-foreach(suite routes bad_input motion stream records limits hostile estop_reach authz bounded network operator_motion mqtt)
+foreach(suite routes bad_input motion stream records limits hostile estop_reach authz bounded network operator_motion mqtt
+    bench_latency)
   add_test(NAME integration_${suite}
     COMMAND ${TELEROBOT_NODE_EXE} --test ${CMAKE_CURRENT_SOURCE_DIR}/${suite}.test.mjs
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(integration_${suite} PROPERTIES
     LABELS integration TIMEOUT 240 RESOURCE_LOCK telerobotd FIXTURES_REQUIRED telerobot_npm
-    ENVIRONMENT "TELEROBOTD=$<TARGET_FILE:telerobotd>;TELEROBOTCTL=$<TARGET_FILE:telerobotctl>;TELEROBOT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+    ENVIRONMENT "TELEROBOTD=$<TARGET_FILE:telerobotd>;TELEROBOTCTL=$<TARGET_FILE:telerobotctl>;TELEROBOT_SOURCE_DIR=${PROJECT_SOURCE_DIR};TELEROBOT_BENCH_LATENCY=$<TARGET_FILE:telerobot-bench-latency>")
 endforeach()

@@ -61,7 +61,9 @@ class MotionEngine {
   PlanResult plan(const planner::MotionRequest& request, const JointArray& from) const;
   // Starts a motion planned by plan() from hold_position(). Throws Error(conflict).
   MotionInfo start_motion(const planner::MotionRequest& request, PlanResult plan);
-  IncrementAck submit_increment(const Increment& increment);
+  // `arrival_ns`: when it reached the controller (CLOCK_MONOTONIC), carried by the first sample
+  // that acts on it when the arm was waiting for it (the latency figures); 0: not timed.
+  IncrementAck submit_increment(const Increment& increment, int64_t arrival_ns = 0);
   void halt_live(const std::string& reason);
   void stop(const std::string& reason = "stop requested");
   // Raises the estop line; pump() notices a line raised by anyone (the Controller raises it
@@ -98,7 +100,7 @@ class MotionEngine {
   void close_motion(MotionStatus status, const std::string& message, PumpOutput& out);
   void increment_done(Active& motion, uint64_t seq, PumpOutput& out);
   void check_increment_zones(const Vec3& from, const Increment& increment) const;
-  void accept_increment(Active& motion, const Increment& increment);
+  void accept_increment(Active& motion, const Increment& increment, int64_t arrival_ns = 0);
   ControllerState controller_state(const rt::Measurement& m) const noexcept;
   void push_command(const rt::Command& command);
   void note_estop();

@@ -134,6 +134,12 @@ struct LoopMetrics {
   bool realtime_scheduling = false;  // SCHED_FIFO and mlockall took effect
   Percentiles wake_latency_us;       // over the recent window
   Percentiles compute_us;
+  // From a request's arrival at the controller to the end of the cycle that acted on it
+  // (an increment the arm was waiting for; an estop), since start.
+  Percentiles increment_to_cycle_us;
+  Percentiles estop_to_cycle_us;
+  uint64_t increment_to_cycle_samples = 0;
+  uint64_t estop_to_cycle_samples = 0;
 };
 
 }  // namespace telerobot::control

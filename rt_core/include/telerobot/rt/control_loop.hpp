@@ -37,6 +37,14 @@ class ControlLoop {
   uint64_t late_sample_stops() const noexcept { return late_sample_stops_; }
   // Times the measured end effector left the safety zones.
   uint64_t zone_stops() const noexcept { return zone_stops_; }
+  // The request the last cycle acted on first (an estop, or the first sample of an increment
+  // the arm waited for): its arrival (CLOCK_MONOTONIC ns, 0: none). The wall-clock driver
+  // times it; lockstep ignores it.
+  struct Acted {
+    int64_t arrival_ns = 0;
+    bool estop = false;
+  };
+  Acted acted() const noexcept { return acted_; }
   const JointArray& setpoint() const noexcept { return q_ref_; }
 
  private:
@@ -74,6 +82,7 @@ class ControlLoop {
   JointArray qd_ref_previous_{};
   JointArray stop_deceleration_{};  // rad/s^2 per joint during a controlled stop
   uint32_t estop_seen_ = 0;
+  Acted acted_{};
   uint32_t commands_ = 0;
   uint64_t underruns_ = 0;
   uint64_t output_overflows_ = 0;

@@ -26,6 +26,8 @@ struct LoopFifos {
   // The emergency-stop line: any thread may raise it (increment) without going through the
   // single-producer command FIFO, so an estop never waits behind anything.
   std::atomic<uint32_t> estop_requests{0};
+  // CLOCK_MONOTONIC ns of the latest estop request's arrival, stored before the count is raised.
+  std::atomic<int64_t> estop_arrival_ns{0};
 };
 
 }  // namespace telerobot::rt

@@ -43,6 +43,10 @@ struct LoopStats {
   std::atomic<uint64_t> skipped_periods{0};  // periods dropped instead of caught up
   MicrosecondHistogram wake_latency;
   MicrosecondHistogram compute;
+  // From a request's arrival at the controller to the end of the cycle that acted on it
+  // (its D/A command written): an increment the arm waited for, an estop.
+  MicrosecondHistogram increment_to_cycle;
+  MicrosecondHistogram estop_to_cycle;
 };
 
 }  // namespace telerobot::rt

@@ -29,6 +29,9 @@ struct Setpoint {
   JointArray qd{};  // rad/s, velocity from this sample to the next
   uint32_t motion_tag = 0;
   uint32_t index = 0;  // position of the sample in its motion
+  // CLOCK_MONOTONIC ns at which the request this sample first acts on reached the controller
+  // (an increment the arm was waiting for); 0 for every other sample. For the latency figures.
+  int64_t arrival_ns = 0;
 };
 
 // What the loop is doing in a cycle.
