@@ -2,7 +2,10 @@
 
 #include <spdlog/spdlog.h>
 
+#include <charconv>
+#include <cstring>
 #include <nlohmann/json.hpp>
+#include <string_view>
 
 #include "api.hpp"
 #include "json_body.hpp"
@@ -18,6 +21,8 @@ namespace net = boost::asio;
 
 namespace {
 constexpr std::size_t kTelemetryOverheadBytes = 48;  // {"type":"telemetry","seq":N,"samples":...}
+constexpr std::string_view kTelemetryPrefix = R"({"type":"telemetry","seq":)";
+constexpr std::string_view kSamplesKey = R"(,"samples":)";
 std::chrono::steady_clock::duration secs(double s) {
   return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
 }
@@ -74,6 +79,8 @@ void WebsocketSession::run(beast::http::request<beast::http::string_body> reques
 void WebsocketSession::on_accept(beast::error_code ec) {
   if (ec) return fail(ec, "websocket accept");
   ws_.text(true);
+  // A message is one frame whatever its size (one TLS record up to 16 KB), not 4 KB pieces.
+  ws_.auto_fragment(false);
   const double rate = ctx_.hub.join(shared_from_this(), ctx_.config.stream.default_rate_hz, who_.session);
   joined_ = true;
   ++ctx_.metrics.streams_open;
@@ -212,25 +219,34 @@ void WebsocketSession::do_write() {
   writing_ = true;
   close_after_current_ = websocket::close_code::none;
   Outgoing& front = queue_.front();
+  std::array<net::const_buffer, 3> buffers{};
   if (front.telemetry && dropped_ > 0) {
-    current_ = "{\"type\":\"dropped\",\"count\":" + std::to_string(dropped_) + "}";
+    notice_ = "{\"type\":\"dropped\",\"count\":" + std::to_string(dropped_) + "}";
     dropped_ = 0;
+    buffers[0] = net::buffer(notice_);
   } else {
+    current_ = std::move(front.text);
     if (front.telemetry) {
-      current_ = "{\"type\":\"telemetry\",\"seq\":" + std::to_string(++seq_) + ",\"samples\":";
-      current_ += *front.text;
-      current_ += '}';
-      queued_bytes_ -= front.text->size() + kTelemetryOverheadBytes;
+      // Room for the longest seq (20 digits).
+      static_assert(kTelemetryPrefix.size() + 20 + kSamplesKey.size() <=
+                    std::tuple_size_v<decltype(prefix_)>);
+      char* p = prefix_.data();
+      std::memcpy(p, kTelemetryPrefix.data(), kTelemetryPrefix.size());
+      p += kTelemetryPrefix.size();
+      p = std::to_chars(p, prefix_.data() + prefix_.size(), ++seq_).ptr;
+      std::memcpy(p, kSamplesKey.data(), kSamplesKey.size());
+      prefix_size_ = static_cast<std::size_t>(p + kSamplesKey.size() - prefix_.data());
+      buffers = {net::buffer(prefix_.data(), prefix_size_), net::buffer(*current_), net::buffer("}", 1)};
+      queued_bytes_ -= current_->size() + kTelemetryOverheadBytes;
     } else {
-      current_ = *front.text;
-      queued_bytes_ -= front.text->size();
+      buffers[0] = net::buffer(*current_);
+      queued_bytes_ -= current_->size();
     }
     close_after_current_ = front.close_after;
     queue_.pop_front();
   }
-  ws_.async_write(net::buffer(current_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
-    self->on_write(ec, n);
-  });
+  ws_.async_write(
+      buffers, [self = shared_from_this()](beast::error_code ec, std::size_t n) { self->on_write(ec, n); });
 }
 
 void WebsocketSession::on_write(beast::error_code ec, std::size_t bytes) {
@@ -239,6 +255,7 @@ void WebsocketSession::on_write(beast::error_code ec, std::size_t bytes) {
     writing_ = false;
     return finish();
   }
+  current_.reset();  // the hub's text is not held past its write
   ++ctx_.metrics.ws_messages_sent;
   ctx_.metrics.ws_bytes_sent += bytes;
   if (close_after_current_ != websocket::close_code::none) {

@@ -2,6 +2,7 @@
 // One stream client: reads its messages, and writes telemetry and events through a
 // per-session queue with a send-buffer limit. When the client reads too slowly, queued
 // telemetry is dropped (oldest first) and the client is told with {"type":"dropped"}.
+#include <array>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/ssl.hpp>
@@ -64,7 +65,13 @@ class WebsocketSession : public StreamClient, public std::enable_shared_from_thi
   bool writing_ = false;
   bool closing_ = false;  // refused a message: nothing more is queued or read
   boost::beast::websocket::close_code close_after_current_ = boost::beast::websocket::close_code::none;
-  std::string current_;   // the message being written
+  // The message being written, as buffers: a telemetry message is written as its own
+  // `{"type":"telemetry","seq":N,"samples":` prefix, the hub's shared samples text and `}`,
+  // so the samples (a few KB) are never copied per client.
+  std::array<char, 64> prefix_{};
+  std::size_t prefix_size_ = 0;
+  std::shared_ptr<const std::string> current_;
+  std::string notice_;    // the `dropped` message being written
   uint64_t seq_ = 0;      // telemetry messages written so far
   uint64_t dropped_ = 0;  // dropped since the client was last told
 };
