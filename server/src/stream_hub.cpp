@@ -69,20 +69,24 @@ void StreamHub::on_samples(std::span<const control::TelemetrySample> samples) {
 }
 
 void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
-  // Snapshot the members by rate class, outside of which no lock is held while sending.
-  std::map<unsigned, std::vector<std::shared_ptr<StreamClient>>> by_class;
+  // The rate classes in use; the clients themselves are looked up only when a class flushes
+  // (once per flush interval, not once per batch from the controller).
+  std::vector<unsigned> divisors;
   {
     std::lock_guard lock(mutex_);
     for (const auto& m : members_)
-      if (auto c = m.client.lock()) by_class[m.divisor].push_back(std::move(c));
+      if (std::find(divisors.begin(), divisors.end(), m.divisor) == divisors.end())
+        divisors.push_back(m.divisor);
   }
-  std::erase_if(classes_, [&](const auto& kv) { return !by_class.contains(kv.first); });
-  if (by_class.empty()) return;
+  std::erase_if(classes_, [&](const auto& kv) {
+    return std::find(divisors.begin(), divisors.end(), kv.first) == divisors.end();
+  });
+  if (divisors.empty()) return;
 
   const auto flush_cycles_base =
       std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(flush_interval_s_ * control_rate_hz_)));
   std::vector<std::string> text(batch.size());  // each sample serialized at most once
-  for (auto& [d, clients] : by_class) {
+  for (const unsigned d : divisors) {
     RateClass& rc = classes_[d];
     // A message per flush window; the window is a whole number of the class's samples.
     const uint64_t flush_cycles = std::max<uint64_t>(d, (flush_cycles_base + d - 1) / d * d);
@@ -90,7 +94,7 @@ void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
       const uint64_t cycle = batch[i].cycle;
       if (cycle % d != 0) continue;
       const uint64_t window = cycle / flush_cycles;
-      if (rc.has_pending && window != rc.window) flush(d, rc, clients);
+      if (rc.has_pending && window != rc.window) flush(d, rc);
       if (text[i].empty()) text[i] = control::to_json(batch[i]).dump();
       if (rc.has_pending) rc.pending += ',';
       rc.pending += text[i];
@@ -98,12 +102,13 @@ void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
       rc.window = window;
     }
     // Send as soon as the window's last cycle is in rather than waiting for the next batch.
-    if (rc.has_pending && (batch.back().cycle + 1) / flush_cycles != rc.window) flush(d, rc, clients);
+    if (rc.has_pending && (batch.back().cycle + 1) / flush_cycles != rc.window) flush(d, rc);
   }
 }
 
-void StreamHub::flush(unsigned /*divisor*/, RateClass& rc,
-                      const std::vector<std::shared_ptr<StreamClient>>& clients) {
+void StreamHub::flush(unsigned divisor, RateClass& rc) {
+  // One text per batch and class, shared by every client of the class; each session writes
+  // its own seq in front of it.
   auto samples = std::make_shared<std::string>();
   samples->reserve(rc.pending.size() + 2);
   *samples += '[';
@@ -112,7 +117,14 @@ void StreamHub::flush(unsigned /*divisor*/, RateClass& rc,
   rc.pending.clear();
   rc.has_pending = false;
   std::shared_ptr<const std::string> shared = std::move(samples);
-  for (const auto& c : clients) c->send_telemetry(shared);
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& m : members_)
+      if (m.divisor == divisor)
+        if (auto c = m.client.lock()) flush_clients_.push_back(std::move(c));
+  }
+  for (const auto& c : flush_clients_) c->send_telemetry(shared);
+  flush_clients_.clear();  // holds no session past its send
 }
 
 void StreamHub::broadcast(std::string message) {

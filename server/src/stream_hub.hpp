@@ -84,7 +84,7 @@ class StreamHub {
   };
   unsigned divisor_for(double rate_hz) const;
   void process(const std::vector<control::TelemetrySample>& batch);
-  void flush(unsigned divisor, RateClass& rc, const std::vector<std::shared_ptr<StreamClient>>& clients);
+  void flush(unsigned divisor, RateClass& rc);
 
   boost::asio::strand<boost::asio::any_io_executor> strand_;
   double control_rate_hz_;
@@ -93,7 +93,8 @@ class StreamHub {
   Metrics& metrics_;
   mutable std::mutex mutex_;
   std::vector<Member> members_;
-  std::map<unsigned, RateClass> classes_;  // touched only on strand_
+  std::map<unsigned, RateClass> classes_;                     // touched only on strand_
+  std::vector<std::shared_ptr<StreamClient>> flush_clients_;  // flush's scratch, on strand_
 };
 
 }  // namespace telerobot::server
