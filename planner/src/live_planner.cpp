@@ -10,7 +10,10 @@ namespace telerobot::planner {
 
 LivePlanner::LivePlanner(const arm::Kinematics& kinematics, const JointLimits& limits, double period_s,
                          double plan_ahead_s)
-    : kinematics_(kinematics), scaler_(kinematics, limits, 0.95), period_s_(period_s), plan_ahead_s_(plan_ahead_s) {}
+    : kinematics_(kinematics),
+      scaler_(kinematics, limits, 0.95),
+      period_s_(period_s),
+      plan_ahead_s_(plan_ahead_s) {}
 
 void LivePlanner::reset(const JointArray& q) {
   targets_.clear();

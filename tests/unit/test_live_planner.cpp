@@ -123,7 +123,8 @@ TEST(LivePlanner, ALongQueueIsPlannedAheadInPiecesAndMovesAsIfPlannedWhole) {
   LivePlanner bounded(f.kin, limits, 0.001), whole(f.kin, limits, 0.001, 0.0);
   std::vector<Vec3> targets;
   for (int k = 1; k <= 40; ++k) targets.push_back(origin + Vec3(0.0, 0.0, -0.005 * k));  // 20 cm down
-  for (int k = 1; k <= 40; ++k) targets.push_back(targets[39] + Vec3(0.0, 0.003 * k, 0.0));  // a corner, 12 cm
+  for (int k = 1; k <= 40; ++k)
+    targets.push_back(targets[39] + Vec3(0.0, 0.003 * k, 0.0));  // a corner, 12 cm
   for (LivePlanner* p : {&bounded, &whole}) {
     p->reset(f.kin.inverse(origin).q);
     uint64_t seq = 0;
@@ -141,10 +142,13 @@ TEST(LivePlanner, ALongQueueIsPlannedAheadInPiecesAndMovesAsIfPlannedWhole) {
   EXPECT_LT((bounded.position() - targets.back()).norm(), 1e-9);
   ASSERT_NEAR(static_cast<double>(a.size()), static_cast<double>(b.size()), 2.0) << "the same duration";
   double worst = 0.0;
-  for (std::size_t k = 0; k < std::min(a.size(), b.size()); ++k) worst = std::max(worst, (a[k].x - b[k].x).norm());
+  for (std::size_t k = 0; k < std::min(a.size(), b.size()); ++k)
+    worst = std::max(worst, (a[k].x - b[k].x).norm());
   EXPECT_LT(worst, 2e-5) << "the same motion, sample by sample";
-  std::printf("bounded look-ahead: %zu samples (whole queue %zu), %llu plans, at most %zu targets each, %.2f um apart at worst\n",
-              a.size(), b.size(), static_cast<unsigned long long>(bounded.replans()), most_planned, worst * 1e6);
+  std::printf(
+      "bounded look-ahead: %zu samples (whole queue %zu), %llu plans, at most %zu targets each, %.2f um "
+      "apart at worst\n",
+      a.size(), b.size(), static_cast<unsigned long long>(bounded.replans()), most_planned, worst * 1e6);
   Trajectory t;
   t.period_s = 0.001;
   for (const auto& s : a) {

@@ -47,7 +47,10 @@ void make_motion(std::size_t n, std::vector<Vec3>& ref, std::vector<Vec3>& x) {
   Vec3 p(0.4, 0.0, 0.2);
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t leg = (k / 700) % 4;
-    const Vec3 dir = leg == 0 ? Vec3(1, 0, 0) : leg == 1 ? Vec3(0, 1, 0) : leg == 2 ? Vec3(-1, 0, 0) : Vec3(0, 0, 0);
+    const Vec3 dir = leg == 0   ? Vec3(1, 0, 0)
+                     : leg == 1 ? Vec3(0, 1, 0)
+                     : leg == 2 ? Vec3(-1, 0, 0)
+                                : Vec3(0, 0, 0);
     p += dir * 3e-5;
     ref.push_back(p);
   }
