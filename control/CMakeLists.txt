@@ -6,5 +6,5 @@ add_library(telerobot_control STATIC
   src/record.cpp src/simulated_operator.cpp src/summary.cpp)
 add_library(telerobot::control ALIAS telerobot_control)
 target_include_directories(telerobot_control PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(telerobot_control PUBLIC telerobot::planner telerobot::rt nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(telerobot_control PUBLIC telerobot::planner telerobot::plant telerobot::rt nlohmann_json::nlohmann_json Threads::Threads)
 telerobot_warnings(telerobot_control)

@@ -40,10 +40,18 @@ endif()
 # planner: only telerobot::core and the wire code.
 if(TARGET telerobotctl)
   add_test(NAME telerobotctl_links_only_core_and_wire
-    COMMAND sh -c "! ldd \"$0\" | grep -qi mujoco && ! nm -C \"$0\" | grep -qE 'telerobot::(rt|arm|planner|control)::'"
+    COMMAND sh -c "! ldd \"$0\" | grep -qi mujoco && ! nm -C \"$0\" | grep -qE 'telerobot::(rt|arm|plant|planner|control)::'"
             $<TARGET_FILE:telerobotctl>)
   set_tests_properties(telerobotctl_links_only_core_and_wire PROPERTIES LABELS unit)
 endif()
+
+# The real-time boundary as a reader should find it: what the periodic thread runs (rt_core/
+# and the simulated plant, plant/) includes nothing of the description, the planner, the
+# non-real-time controller or the server, and no JSON.
+add_test(NAME realtime_side_includes_only_rt_core
+  COMMAND sh -c "! grep -rnE '#include .(telerobot/(arm|planner|control|server)/|nlohmann|boost/(beast|asio))' rt_core plant"
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(realtime_side_includes_only_rt_core PROPERTIES LABELS unit)
 
 # telerobot-bench-plan, briefly: its JSON has the four cases with their figures (a smoke
 # test; the speed is what the benchmark prints, never a pass/fail criterion).

@@ -11,9 +11,9 @@
 #include <mutex>
 #include <thread>
 
-#include "telerobot/arm/simulated_arm.hpp"
 #include "telerobot/control/local_loop.hpp"
 #include "telerobot/control/motion_engine.hpp"
+#include "telerobot/plant/simulated_arm.hpp"
 #include "telerobot/rt/rt_thread.hpp"
 
 namespace telerobot::control {
@@ -302,7 +302,7 @@ LoopMetrics Controller::metrics() const {
     m.late_sample_stops = impl_->engine.late_sample_stops();
   }
   {
-    const arm::MujocoDiagnostics d = arm::mujoco_diagnostics();
+    const plant::MujocoDiagnostics d = plant::mujoco_diagnostics();
     m.plant_warnings = d.warnings;
     m.plant_errors = d.errors;
   }

@@ -47,10 +47,43 @@ rt::LoopConfig make_loop_config(const arm::RobotConfig& robot, const arm::Kinema
   return c;
 }
 
+plant::PlantConfig make_plant_config(const arm::RobotConfig& robot) {
+  plant::PlantConfig p;
+  p.name = robot.name;
+  p.control_period_s = robot.control_period_s;
+  p.physics_substeps = robot.dynamics.physics_substeps;
+  p.shoulder_height_m = robot.shoulder_height_m;
+  p.upper_arm_m = robot.upper_arm_m;
+  p.forearm_m = robot.forearm_m;
+  p.upper_arm_mass_kg = robot.dynamics.upper_arm_mass_kg;
+  p.forearm_mass_kg = robot.dynamics.forearm_mass_kg;
+  p.payload_mass_kg = robot.dynamics.payload_mass_kg;
+  p.link_radius_m = robot.dynamics.link_radius_m;
+  for (std::size_t i = 0; i < rt::kJoints; ++i) {
+    const arm::JointConfig& j = robot.joints[i];
+    plant::PlantJoint& pj = p.joints[i];
+    pj.name = j.name;
+    pj.axis = j.axis == "yaw" ? plant::JointAxis::yaw : plant::JointAxis::pitch;
+    pj.min_rad = j.min;
+    pj.max_rad = j.max;
+    pj.armature_kg_m2 = robot.dynamics.armature_kg_m2[i];
+    pj.damping_n_m_s = robot.dynamics.joint_damping_n_m_s[i];
+    pj.friction_n_m = robot.dynamics.joint_friction_n_m[i];
+    pj.torque_limit_n_m = robot.dynamics.torque_limit_n_m[i];
+    pj.amplifier_velocity_gain_n_m_s = robot.servo.amplifier_velocity_gain_n_m_s[i];
+    pj.amplifier_integral_gain_n_m_per_rad = robot.servo.amplifier_integral_gain_n_m_per_rad[i];
+  }
+  p.encoder_counts_per_rev = robot.servo.encoder_counts_per_rev;
+  p.dac_bits = robot.servo.dac_bits;
+  p.dac_full_scale_rad_s = robot.servo.dac_full_scale_rad_s;
+  p.command_timeout_periods = robot.servo.command_timeout_periods;
+  return p;
+}
+
 LocalLoop::LocalLoop(const arm::RobotConfig& robot, const arm::JointArray& q0)
     : fifos(std::make_unique<rt::LoopFifos>()),
       kinematics(std::make_unique<arm::Kinematics>(robot)),
-      arm(robot, q0),
+      arm(make_plant_config(robot), q0),
       loop(make_loop_config(robot, kinematics.get()), arm, *fifos) {
   loop.initialise();
 }

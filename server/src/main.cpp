@@ -20,7 +20,7 @@
 #include "server_context.hpp"
 #include "stream_hub.hpp"
 #include "supervision.hpp"
-#include "telerobot/arm/simulated_arm.hpp"
+#include "telerobot/plant/simulated_arm.hpp"
 #include "telerobot/control/controller.hpp"
 #include "telerobot/control/json_io.hpp"
 #include "telerobot/planner/time_scaling.hpp"
@@ -191,7 +191,7 @@ int run(const Flags& flags) {
     // simulated arm's physics reported (counted on the loop, logged here, never from it).
     if (++ticks % 50 == 0) {
       for (const auto& session : auth.expire_sessions()) hub.close_session(session);
-      const auto plant = telerobot::arm::mujoco_diagnostics();
+      const auto plant = telerobot::plant::mujoco_diagnostics();
       if (plant.warnings + plant.errors != plant_reports) {
         spdlog::warn("simulated arm (MuJoCo): {} warnings, {} errors so far; last: {}", plant.warnings,
                      plant.errors, plant.last_message);

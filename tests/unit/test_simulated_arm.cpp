@@ -1,4 +1,4 @@
-// The MuJoCo-simulated arm behind the servo interface: geometry, amplifier, encoder, D/A,
+// The simulated plant (plant/): the MuJoCo arm behind the servo interface: geometry, amplifier, encoder, D/A,
 // the amplifiers' command-loss watchdog, and that the real-time calls do not allocate.
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
@@ -11,8 +11,9 @@
 #include <random>
 
 #include "telerobot/arm/kinematics.hpp"
-#include "telerobot/arm/simulated_arm.hpp"
+#include "telerobot/control/local_loop.hpp"
 #include "telerobot/error.hpp"
+#include "telerobot/plant/simulated_arm.hpp"
 
 // ---- Allocation counting: every C++ allocation and every MuJoCo allocation of the process.
 // The replaced operator delete frees what the replaced operator new got from aligned_alloc;
@@ -84,6 +85,18 @@ void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
 namespace telerobot::arm {
 namespace {
 
+// The plant, fed the plain config the local controller makes from the robot description.
+using plant::SimulatedArm;
+plant::PlantConfig plant_of(const RobotConfig& config) {
+  return control::make_plant_config(config);
+}
+std::string make_mjcf(const RobotConfig& config) {
+  return plant::make_mjcf(control::make_plant_config(config));
+}
+using plant::install_mujoco_handlers;
+using plant::mujoco_diagnostics;
+using plant::MujocoDiagnostics;
+
 constexpr uint32_t kSeed = 4242;
 constexpr double kGravity = 9.81;
 
@@ -116,7 +129,7 @@ class SimulatedArmTest : public ::testing::Test {
 
 TEST_F(SimulatedArmTest, EeSiteMatchesKinematicsForwardOverRandomPoses) {
   const Kinematics kin(config_);
-  SimulatedArm arm(config_, config_.home);
+  SimulatedArm arm(plant_of(config_), config_.home);
   std::mt19937_64 rng(kSeed);
   double worst_m = 0.0;
   for (int n = 0; n < 2000; ++n) {
@@ -135,7 +148,7 @@ TEST_F(SimulatedArmTest, EeSiteMatchesKinematicsForwardOverRandomPoses) {
 
 TEST_F(SimulatedArmTest, SiteFollowsTheArmWhileItMoves) {
   const Kinematics kin(config_);
-  SimulatedArm arm(config_, config_.home);
+  SimulatedArm arm(plant_of(config_), config_.home);
   drive(arm, config_, {3000, 3000, -3000}, 0.2);
   const auto site = arm.site_position();
   EXPECT_LT((Vec3(site[0], site[1], site[2]) - kin.forward(arm.true_position())).norm(), 1e-12);
@@ -148,11 +161,11 @@ TEST_F(SimulatedArmTest, GeneratedModelFollowsLinkLengthsOfTheConfig) {
   const std::string mjcf = make_mjcf(longer);
   EXPECT_NE(mjcf.find("<site name=\"ee\" pos=\"0.40000000000000002 0 0\""), std::string::npos) << mjcf;
   const JointArray q{0.3, 0.4, -1.0};
-  SimulatedArm arm(longer, q);
+  SimulatedArm arm(plant_of(longer), q);
   const auto site = arm.site_position();
   const Vec3 expected = Kinematics(longer).forward(q);
   EXPECT_LT((Vec3(site[0], site[1], site[2]) - expected).norm(), 1e-12);
-  SimulatedArm original(config_, q);
+  SimulatedArm original(plant_of(config_), q);
   EXPECT_GT(std::abs(original.site_position()[2] - site[2]), 0.01);
 }
 
@@ -175,7 +188,7 @@ TEST_F(SimulatedArmTest, HoldingTorqueAtRestEqualsTheGravityTorqueOfTheConfigure
   const double l2 = config_.upper_arm_m;
   const double l3 = config_.forearm_m;
   for (const JointArray& q : {config_.home, JointArray{0.7, 0.0, -0.3}, JointArray{-1.0, 1.8, -2.4}}) {
-    SimulatedArm arm(config_, q);
+    SimulatedArm arm(plant_of(config_), q);
     const double c2 = std::cos(q[1]);
     const double c23 = std::cos(q[1] + q[2]);
     const double elbow = kGravity * (d.forearm_mass_kg * l3 / 2 + d.payload_mass_kg * l3) * c23;
@@ -192,7 +205,7 @@ TEST_F(SimulatedArmTest, HoldingTorqueAtRestEqualsTheGravityTorqueOfTheConfigure
 TEST_F(SimulatedArmTest, ConstantCodeDrivesEachJointAtTheQuantisedVelocity) {
   for (std::size_t j = 0; j < kJoints; ++j) {
     for (const int32_t code : {3001, -4567}) {
-      SimulatedArm arm(config_, config_.home);
+      SimulatedArm arm(plant_of(config_), config_.home);
       rt::DacArray codes{0, 0, 0};
       codes[j] = code;
       arm.write_dac(codes);
@@ -222,7 +235,7 @@ TEST_F(SimulatedArmTest, ConstantCodeDrivesEachJointAtTheQuantisedVelocity) {
 TEST_F(SimulatedArmTest, ZeroCommandHoldsPoseUnderGravity) {
   const double one_count = config_.servo.rad_per_count();
   for (const JointArray& q : {config_.home, JointArray{0.5, 0.0, -0.2}, JointArray{-2.0, -0.5, -1.0}}) {
-    SimulatedArm arm(config_, q);
+    SimulatedArm arm(plant_of(config_), q);
     rt::CountArray start{};
     arm.read_counts(start);
     arm.write_dac({0, 0, 0});
@@ -235,7 +248,7 @@ TEST_F(SimulatedArmTest, ZeroCommandHoldsPoseUnderGravity) {
 }
 
 TEST_F(SimulatedArmTest, ZeroCommandAfterAMoveHoldsTheNewPose) {
-  SimulatedArm arm(config_, config_.home);
+  SimulatedArm arm(plant_of(config_), config_.home);
   drive(arm, config_, {4000, -6000, 5000}, 0.3);
   // Coulomb friction near standstill makes the last approach to the new equilibrium creep.
   drive(arm, config_, {0, 0, 0}, 3.0);
@@ -248,7 +261,7 @@ TEST_F(SimulatedArmTest, ZeroCommandAfterAMoveHoldsTheNewPose) {
 
 TEST_F(SimulatedArmTest, TorqueNeverExceedsTheLimitOnAFullScaleStep) {
   for (const int32_t code : {32767, -32768}) {
-    SimulatedArm arm(config_, JointArray{0.0, 0.8, -1.4});
+    SimulatedArm arm(plant_of(config_), JointArray{0.0, 0.8, -1.4});
     JointArray peak{};
     for (int n = 0; n < 1600; ++n) {  // 0.4 s, checked after every substep
       arm.write_dac({code, code, code});
@@ -274,7 +287,7 @@ struct StepResponse {
 
 // Velocity step of `code` on joint `j` from rest at home, sampled every substep for 0.5 s.
 StepResponse velocity_step(const RobotConfig& config, std::size_t j, int32_t code) {
-  SimulatedArm arm(config, config.home);
+  SimulatedArm arm(plant_of(config), config.home);
   rt::DacArray codes{0, 0, 0};
   codes[j] = code;
   arm.write_dac(codes);
@@ -318,7 +331,7 @@ TEST_F(SimulatedArmTest, VelocityStepRisesFastAndSettlesWithoutRinging) {
 TEST_F(SimulatedArmTest, EncoderCountsAreQuantisedToOneCount) {
   const double one_count = 2.0 * std::numbers::pi / 819200.0;
   EXPECT_DOUBLE_EQ(config_.servo.rad_per_count(), one_count);
-  SimulatedArm arm(config_, config_.home);
+  SimulatedArm arm(plant_of(config_), config_.home);
   std::mt19937_64 rng(kSeed + 1);
   std::uniform_int_distribution<int64_t> count(-200000, 200000);
   for (int n = 0; n < 500; ++n) {
@@ -340,7 +353,7 @@ TEST_F(SimulatedArmTest, EncoderCountsAreQuantisedToOneCount) {
 }
 
 TEST_F(SimulatedArmTest, DacCodesAreClampedToTheConverterRange) {
-  SimulatedArm arm(config_, config_.home);
+  SimulatedArm arm(plant_of(config_), config_.home);
   arm.write_dac({40000, -40000, 1});
   EXPECT_DOUBLE_EQ(arm.velocity_command()[0], config_.servo.dac_full_scale_rad_s);
   EXPECT_DOUBLE_EQ(arm.velocity_command()[1], -config_.servo.dac_full_scale_rad_s);
@@ -348,8 +361,8 @@ TEST_F(SimulatedArmTest, DacCodesAreClampedToTheConverterRange) {
 }
 
 TEST_F(SimulatedArmTest, OnePeriodRunsTheConfiguredSubsteps) {
-  SimulatedArm whole(config_, config_.home);
-  SimulatedArm split(config_, config_.home);
+  SimulatedArm whole(plant_of(config_), config_.home);
+  SimulatedArm split(plant_of(config_), config_.home);
   for (int n = 0; n < 50; ++n) {
     whole.write_dac({5000, 5000, 5000});
     split.write_dac({5000, 5000, 5000});
@@ -365,7 +378,7 @@ TEST_F(SimulatedArmTest, OnePeriodRunsTheConfiguredSubsteps) {
 
 TEST_F(SimulatedArmTest, ReadWriteAndAdvanceDoNotAllocate) {
   ASSERT_TRUE(g_mujoco_hooks);
-  SimulatedArm arm(config_, config_.home);
+  SimulatedArm arm(plant_of(config_), config_.home);
   rt::ServoInterface& servo = arm;
   rt::CountArray counts{};
   servo.read_counts(counts);
@@ -380,7 +393,7 @@ TEST_F(SimulatedArmTest, ReadWriteAndAdvanceDoNotAllocate) {
   EXPECT_EQ(g_allocations.load(), before);
   EXPECT_EQ(arm.command_timeouts(), 0u);  // a write every period never times out
   // The counters do see MuJoCo's allocations: building an arm goes through them.
-  { SimulatedArm other(config_, config_.home); }
+  { SimulatedArm other(plant_of(config_), config_.home); }
   EXPECT_GT(g_allocations.load(), before);
 }
 
@@ -390,7 +403,7 @@ TEST_F(SimulatedArmTest, CommandNotRefreshedForMoreThanTheTimeoutCountsAsZeroAnd
   const int timeout = config_.servo.command_timeout_periods;
   ASSERT_EQ(timeout, 20);  // the shipped robot.json
   const double period_s = config_.control_period_s;
-  SimulatedArm arm(config_, config_.home);
+  SimulatedArm arm(plant_of(config_), config_.home);
   const rt::DacArray codes{3000, -3000, 3000};
   drive(arm, config_, codes, 0.3);
   for (std::size_t i = 0; i < kJoints; ++i) ASSERT_GT(std::abs(arm.true_velocity()[i]), 0.1) << "joint " << i;
@@ -423,7 +436,7 @@ TEST_F(SimulatedArmTest, CommandNotRefreshedForMoreThanTheTimeoutCountsAsZeroAnd
 }
 
 TEST_F(SimulatedArmTest, FreshCommandAfterATimeoutResumesMotion) {
-  SimulatedArm arm(config_, config_.home);
+  SimulatedArm arm(plant_of(config_), config_.home);
   run(arm, config_, 0.1);
   EXPECT_TRUE(arm.command_lost());  // never commanded: zero, but no timeout of a live stream
   EXPECT_EQ(arm.command_timeouts(), 0u);
@@ -444,7 +457,7 @@ TEST_F(SimulatedArmTest, FreshCommandAfterATimeoutResumesMotion) {
 TEST_F(SimulatedArmTest, CommandTimeoutCountsSubstepsOfAPeriodExactly) {
   RobotConfig config = config_;
   config.servo.command_timeout_periods = 3;
-  SimulatedArm arm(config, config.home);
+  SimulatedArm arm(plant_of(config), config.home);
   arm.write_dac({2000, 2000, 2000});
   for (int n = 0; n < 3 * config.dynamics.physics_substeps; ++n) arm.advance(substep_s(config));
   EXPECT_FALSE(arm.command_lost());
@@ -455,8 +468,8 @@ TEST_F(SimulatedArmTest, CommandTimeoutCountsSubstepsOfAPeriodExactly) {
 TEST_F(SimulatedArmTest, PoseOutsideTheRangesIsRejected) {
   JointArray q = config_.home;
   q[2] = 0.1;  // elbow down is outside the elbow-up range
-  EXPECT_THROW(SimulatedArm(config_, q), Error);
-  SimulatedArm arm(config_, config_.home);
+  EXPECT_THROW(SimulatedArm(plant_of(config_), q), Error);
+  SimulatedArm arm(plant_of(config_), config_.home);
   EXPECT_THROW(arm.set_position(q), Error);
   EXPECT_EQ(arm.true_position(), config_.home);
 }
@@ -464,7 +477,7 @@ TEST_F(SimulatedArmTest, PoseOutsideTheRangesIsRejected) {
 TEST_F(SimulatedArmTest, MujocoWarningsAndErrorsAreCountedNeverPrinted) {
   // MuJoCo's default handlers print (a warning from inside mj_step would print on the
   // real-time thread) and exit the process on an error.
-  SimulatedArm arm(config_, config_.home);
+  SimulatedArm arm(plant_of(config_), config_.home);
   const MujocoDiagnostics before = mujoco_diagnostics();
   testing::internal::CaptureStdout();
   testing::internal::CaptureStderr();

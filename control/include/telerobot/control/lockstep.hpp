@@ -23,7 +23,7 @@ class LockstepSystem {
 
   MotionEngine& engine() noexcept { return engine_; }
   rt::ControlLoop& loop() noexcept { return local_.loop; }
-  arm::SimulatedArm& arm() noexcept { return local_.arm; }
+  plant::SimulatedArm& arm() noexcept { return local_.arm; }
   rt::LoopFifos& fifos() noexcept { return *local_.fifos; }
   double period_s() const noexcept { return period_s_; }
 

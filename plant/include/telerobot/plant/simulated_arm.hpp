@@ -1,4 +1,6 @@
 #pragma once
+// The simulated plant, run by the real-time thread through rt::ServoInterface (it stands where
+// real servo hardware would). It knows the arm only through PlantConfig.
 // The simulated arm: a MuJoCo model of the same arm behind the servo interface.
 // Each joint is driven like the paper's servo amplifiers: the signed D/A code becomes a
 // velocity command (quantised), the amplifier's PI velocity loop produces a torque that is
@@ -11,16 +13,17 @@
 #include <memory>
 #include <string>
 
-#include "telerobot/arm/robot_config.hpp"
+#include "telerobot/plant/plant_config.hpp"
 #include "telerobot/rt/servo_interface.hpp"
 
 struct mjModel_;
 struct mjData_;
 
-namespace telerobot::arm {
+namespace telerobot::plant {
 
-// MJCF text of the arm, generated from the config (the single source of truth).
-std::string make_mjcf(const RobotConfig& config);
+// MJCF text of the arm, generated from the config (the robot description is the single
+// source of truth; the plant config is filled from it).
+std::string make_mjcf(const PlantConfig& config);
 
 // MuJoCo's warning and error handlers, installed once when the first arm is made: they count
 // and keep the last message, and never print (MuJoCo's own print from inside mj_step, on the
@@ -36,7 +39,7 @@ MujocoDiagnostics mujoco_diagnostics();
 class SimulatedArm final : public rt::ServoInterface {
  public:
   // Allocates the MuJoCo model and data; starts at `q0` at rest.
-  SimulatedArm(const RobotConfig& config, const JointArray& q0);
+  SimulatedArm(const PlantConfig& config, const JointArray& q0);
   ~SimulatedArm() override;
   SimulatedArm(const SimulatedArm&) = delete;
   SimulatedArm& operator=(const SimulatedArm&) = delete;
@@ -69,7 +72,7 @@ class SimulatedArm final : public rt::ServoInterface {
   void set_position(const JointArray& q);
 
  private:
-  RobotConfig config_;
+  PlantConfig config_;
   mjModel_* model_ = nullptr;
   mjData_* data_ = nullptr;
   int site_id_ = -1;
@@ -83,4 +86,4 @@ class SimulatedArm final : public rt::ServoInterface {
   uint64_t command_timeouts_ = 0;
 };
 
-}  // namespace telerobot::arm
+}  // namespace telerobot::plant

@@ -1,4 +1,4 @@
-#include "telerobot/arm/simulated_arm.hpp"
+#include "telerobot/plant/simulated_arm.hpp"
 
 #include <mujoco/mujoco.h>
 
@@ -13,7 +13,7 @@
 #include "servo_amplifier.hpp"
 #include "telerobot/error.hpp"
 
-namespace telerobot::arm {
+namespace telerobot::plant {
 namespace {
 
 constexpr const char* kModelFileName = "telerobot_arm.xml";
@@ -69,9 +69,9 @@ void on_mujoco_error(const char* msg) noexcept {
   keep_message("error: ", msg);
 }
 
-AmplifierGains gains(const RobotConfig& config, std::size_t i) noexcept {
-  return {config.servo.amplifier_velocity_gain_n_m_s[i], config.servo.amplifier_integral_gain_n_m_per_rad[i],
-          config.dynamics.torque_limit_n_m[i]};
+AmplifierGains gains(const PlantConfig& config, std::size_t i) noexcept {
+  const PlantJoint& j = config.joints[i];
+  return {j.amplifier_velocity_gain_n_m_s, j.amplifier_integral_gain_n_m_per_rad, j.torque_limit_n_m};
 }
 
 }  // namespace
@@ -95,10 +95,9 @@ MujocoDiagnostics mujoco_diagnostics() {
   return d;
 }
 
-SimulatedArm::SimulatedArm(const RobotConfig& config, const JointArray& q0)
+SimulatedArm::SimulatedArm(const PlantConfig& config, const JointArray& q0)
     : config_(config),
-      command_timeout_substeps_(static_cast<long>(config.servo.command_timeout_periods) *
-                                config.dynamics.physics_substeps) {
+      command_timeout_substeps_(static_cast<long>(config.command_timeout_periods) * config.physics_substeps) {
   install_mujoco_handlers();
   model_ = compile_model(make_mjcf(config_));
   data_ = mj_makeData(model_);
@@ -131,15 +130,14 @@ SimulatedArm::~SimulatedArm() {
 }
 
 void SimulatedArm::read_counts(rt::CountArray& counts) noexcept {
-  const double counts_per_rad =
-      static_cast<double>(config_.servo.encoder_counts_per_rev) / (2.0 * std::numbers::pi);
+  const double counts_per_rad = config_.counts_per_rad();
   for (std::size_t i = 0; i < kJoints; ++i) counts[i] = std::llround(data_->qpos[i] * counts_per_rad);
 }
 
 void SimulatedArm::write_dac(const rt::DacArray& codes) noexcept {
-  const int32_t max_code = config_.servo.max_dac_code();
+  const int32_t max_code = config_.max_dac_code();
   for (std::size_t i = 0; i < kJoints; ++i) {
-    velocity_command_[i] = std::clamp(codes[i], -max_code, max_code) * config_.servo.rad_s_per_code();
+    velocity_command_[i] = std::clamp(codes[i], -max_code, max_code) * config_.rad_s_per_code();
   }
   substeps_since_command_ = 0;
   command_lost_ = false;
@@ -201,12 +199,12 @@ std::array<double, 3> SimulatedArm::site_position() const noexcept {
 
 void SimulatedArm::set_position(const JointArray& q) {
   for (std::size_t i = 0; i < kJoints; ++i) {
-    const JointConfig& joint = config_.joints[i];
-    if (!(q[i] >= joint.min - kRangeToleranceRad && q[i] <= joint.max + kRangeToleranceRad)) {
+    const PlantJoint& joint = config_.joints[i];
+    if (!(q[i] >= joint.min_rad - kRangeToleranceRad && q[i] <= joint.max_rad + kRangeToleranceRad)) {
       throw Error(ErrorKind::invalid, "invalid_position",
                   "simulated arm: joint '" + joint.name + "' position " + std::to_string(q[i]) +
-                      " rad is outside its range [" + std::to_string(joint.min) + ", " +
-                      std::to_string(joint.max) + "]");
+                      " rad is outside its range [" + std::to_string(joint.min_rad) + ", " +
+                      std::to_string(joint.max_rad) + "]");
     }
   }
   mj_resetData(model_, data_);
@@ -224,4 +222,4 @@ void SimulatedArm::set_position(const JointArray& q) {
   mj_forward(model_, data_);
 }
 
-}  // namespace telerobot::arm
+}  // namespace telerobot::plant

@@ -4,7 +4,7 @@
 // the integral state.
 #include <algorithm>
 
-namespace telerobot::arm {
+namespace telerobot::plant {
 
 struct AmplifierGains {
   double kv_n_m_s = 0.0;
@@ -36,4 +36,4 @@ inline double amplifier_preload(const AmplifierGains& g, double torque_n_m) noex
   return g.ki_n_m_per_rad > 0.0 ? torque / g.ki_n_m_per_rad : 0.0;
 }
 
-}  // namespace telerobot::arm
+}  // namespace telerobot::plant
