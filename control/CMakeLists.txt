@@ -2,7 +2,8 @@
 # the real-time core, records and summaries, JSON forms, lockstep runs and the wall-clock
 # Controller the server uses.
 add_library(telerobot_control STATIC
-  src/controller.cpp src/json_io.cpp src/local_loop.cpp src/lockstep.cpp src/motion_engine.cpp src/motion_engine_live.cpp src/motion_history.cpp
+  src/controller.cpp src/json_io.cpp src/local_loop.cpp src/lockstep.cpp src/motion_engine.cpp src/motion_engine_live.cpp src/motion_planning.cpp
+  src/sample_feeder.cpp src/live_session.cpp src/motion_observer.cpp src/path_checks.cpp src/motion_history.cpp
   src/record.cpp src/simulated_operator.cpp src/summary.cpp)
 add_library(telerobot::control ALIAS telerobot_control)
 target_include_directories(telerobot_control PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,49 +1,51 @@
 #pragma once
-// Private: the state of the motion the engine runs, shared by motion_engine.cpp and
-// motion_engine_live.cpp.
-#include <deque>
-#include <memory>
+// Private: the motion the engine runs, shared by the engine's files. Its parts have one role
+// each: the feeder streams its samples into FIFO_INPUT, the observer turns measurements into
+// its record, summary and progress, and a low-level motion has a live session that takes and
+// plans its increments. The engine moves it through its phases.
+#include <cstdint>
 #include <optional>
+#include <string>
+#include <vector>
 
+#include "live_session.hpp"
+#include "motion_observer.hpp"
+#include "sample_feeder.hpp"
 #include "telerobot/control/motion_engine.hpp"
 
 namespace telerobot::control {
 
+enum class MotionPhase {
+  queued,    // opened; the loop has executed none of its samples yet
+  approach,  // the loop executes the approach to the first waypoint
+  motion,    // the motion proper
+  settling,  // every sample executed; the arm comes to rest at the end
+  settled,   // at rest at the end (a client's live session stays open a while for more)
+};
+
 struct MotionEngine::Active {
-  Active(double period, planner::JointLimits limits) : summary(period, limits) {}
+  Active(MotionInfo info_, SampleFeeder feeder_, MotionObserver observer_)
+      : info(std::move(info_)), feeder(std::move(feeder_)), observer(std::move(observer_)) {}
   MotionInfo info;
-  uint32_t tag = 0;
-  bool live = false;                  // samples after the approach come from the live planner
-  std::vector<rt::Setpoint> samples;  // precomputed: approach (+ the motion in high mode)
-  std::size_t main_start = 0;         // first index of the motion proper
-  std::size_t pushed = 0;             // samples pushed into FIFO_INPUT
-  std::optional<planner::LivePlanner> live_planner;
-  std::optional<planner::LiveSample> tail;  // held back until its successor gives its velocity
-  int64_t awaited_arrival_ns = 0;           // arrival of the increment the arm waits for (latency figures)
-  std::unique_ptr<SimulatedOperator> op;
-  std::deque<std::pair<uint64_t, uint64_t>> done_at;  // (stream index, seq)
-  std::vector<int> increments;
+  MotionPhase phase = MotionPhase::queued;
+  // Why the arm is being stopped, once it is: the motion ends (stopped) when the arm is at rest.
+  std::optional<std::string> stop;
+  SampleFeeder feeder;
+  MotionObserver observer;
+  std::optional<LiveSession> live;  // a low-level motion: samples after the approach come from it
+  int64_t last_index = -1;          // the last sample the loop executed
+  uint64_t samples_done_cycle = 0;  // when it executed the last one (settling)
+  // What the summary compares the motion with.
   std::vector<Vec3> waypoints;
   std::vector<double> corner_deviation;
-  std::unique_ptr<RecordWriter> record;
-  SummaryAccumulator summary;
-  bool started = false;
-  uint64_t start_cycle = 0;
-  bool main_begun = false;
-  int64_t last_index = -1;
-  bool samples_done = false;
-  uint64_t samples_done_cycle = 0;
-  std::size_t settled_cycles = 0;  // summary cycles when the arm last came to rest at the end
-  bool settled = false;
-  uint64_t last_activity_cycle = 0;
-  uint64_t last_seq = 0;
-  uint64_t accepted = 0;  // increments taken (client sessions)
-  uint64_t done_seq = 0;
-  bool stopping = false;
-  std::string stop_message;
-  Vec3 last_target = Vec3::Zero();
-  double progress_sent = 0.0;   // progress last announced
-  uint64_t progress_cycle = 0;  // and when
+  std::vector<int> increments;
+
+  bool started() const noexcept { return phase != MotionPhase::queued; }
+  bool main_begun() const noexcept { return phase >= MotionPhase::motion; }
+  // Asks the motion to end with the arm at rest, for `reason` (the first reason is kept).
+  void stop_for(const std::string& reason) {
+    if (!stop) stop = reason;
+  }
 };
 
 }  // namespace telerobot::control

@@ -1,7 +1,9 @@
 #pragma once
 // The non-real-time side of the local controller (the paper's NRT and L processes): it
-// plans, streams samples into FIFO_INPUT with start commands, reads FIFO_OUTPUT into the
-// records, the summaries and the telemetry, and tracks every motion to its end.
+// plans (motion_planning.cpp), streams samples into FIFO_INPUT with start commands (the
+// motion's SampleFeeder), reads FIFO_OUTPUT into the records, the summaries and the
+// telemetry (its MotionObserver), takes live increments (its LiveSession), and moves every
+// motion through its phases (MotionPhase) to its end.
 // Single-threaded: the owner serialises all calls (the wall-clock Controller with a mutex,
 // lockstep runs by construction). pump() is the only place data crosses the boundary.
 #include <chrono>
@@ -99,7 +101,6 @@ class MotionEngine {
   void track(Active& motion, const rt::Measurement& m, const Vec3& x_ref, const Vec3& x, PumpOutput& out);
   void close_motion(MotionStatus status, const std::string& message, PumpOutput& out);
   void increment_done(Active& motion, uint64_t seq, PumpOutput& out);
-  void check_increment_zones(const Vec3& from, const Increment& increment) const;
   void accept_increment(Active& motion, const Increment& increment, int64_t arrival_ns = 0);
   ControllerState controller_state(const rt::Measurement& m) const noexcept;
   void push_command(const rt::Command& command);
@@ -132,6 +133,7 @@ class MotionEngine {
   };
   std::vector<Waiter> waiters_;
   std::vector<std::function<void()>> pending_taken_;  // due at the next pump
+  std::vector<uint64_t> done_scratch_;                // increments done in this cycle (reused)
 };
 
 }  // namespace telerobot::control

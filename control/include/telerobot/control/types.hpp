@@ -81,6 +81,8 @@ struct PlanResult {
   double planned_duration_s = 0.0;
   double path_length_m = 0.0;
   std::vector<int> increments;  // low mode: count per leg
+  // Low mode: the increments' positions, cut once here; the built-in operator sends these.
+  std::vector<Vec3> increment_points;
 };
 
 struct Increment {
