@@ -1,0 +1,48 @@
+// After sampling: the joint velocities and the sampled limit check.
+#include <cmath>
+
+#include "telerobot/planner/time_scaling.hpp"
+
+namespace telerobot::planner {
+
+void finish(Trajectory& trajectory) {
+  const std::size_t n = trajectory.q.size();
+  // Written once (assign() would zero every element before it is computed).
+  trajectory.qd.clear();
+  trajectory.qd.reserve(n);
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    JointArray qd{};
+    for (std::size_t i = 0; i < 3; ++i) {
+      qd[i] = (trajectory.q[k + 1][i] - trajectory.q[k][i]) / trajectory.period_s;
+    }
+    trajectory.qd.push_back(qd);
+  }
+  if (n > 0) trajectory.qd.push_back(JointArray{});
+}
+
+LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits) {
+  LimitReport report;
+  const double T = trajectory.period_s;
+  const auto& q = trajectory.q;
+  for (std::size_t k = 0; k + 1 < q.size(); ++k) {
+    for (std::size_t i = 0; i < 3; ++i) {
+      const double v = std::abs(q[k + 1][i] - q[k][i]) / T / limits.max_velocity[i];
+      if (v > report.peak_velocity_ratio) {
+        report.peak_velocity_ratio = v;
+        report.velocity_joint = static_cast<int>(i);
+        report.velocity_sample = k;
+      }
+      if (k == 0) continue;
+      const double a =
+          std::abs(q[k + 1][i] - 2.0 * q[k][i] + q[k - 1][i]) / (T * T) / limits.max_acceleration[i];
+      if (a > report.peak_acceleration_ratio) {
+        report.peak_acceleration_ratio = a;
+        report.acceleration_joint = static_cast<int>(i);
+        report.acceleration_sample = k;
+      }
+    }
+  }
+  return report;
+}
+
+}  // namespace telerobot::planner

@@ -1,0 +1,35 @@
+// The timed path sampled at the control period, one inverse kinematics per sample.
+#include "telerobot/planner/time_scaling.hpp"
+
+namespace telerobot::planner {
+
+void TimeScaler::sample(const Path& path, const TimedPath& timed, double period_s, double t0,
+                        Trajectory& out) const {
+  out.period_s = period_s;
+  const double duration = timed.duration_s();
+  std::size_t hint = 0, piece_hint = 0;
+  JointArray q{};
+  auto push = [&](double s) {
+    piece_hint = path.piece_at(s, piece_hint);
+    const PathPiece& piece = path.pieces()[piece_hint];
+    const Vec3 p = piece.at(s - piece.s0).p;
+    kinematics_.inverse_fast(p, q);  // reachability was checked on the grid
+    out.q.push_back(q);
+    out.x.push_back(p);
+  };
+  if (duration > t0 && period_s > 0.0) {
+    const auto expected = out.q.size() + static_cast<std::size_t>((duration - t0) / period_s) + 2;
+    out.q.reserve(expected);
+    out.x.reserve(expected);
+  }
+  double t = t0;
+  for (std::size_t k = 0; t < duration; t += period_s, ++k) {
+    if (k % 8192 == 0) check_planning_stopped();
+    double s, s_dot;
+    timed.state_at(t, s, s_dot, hint);
+    push(s);
+  }
+  push(path.length());
+}
+
+}  // namespace telerobot::planner
