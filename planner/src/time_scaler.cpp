@@ -12,6 +12,34 @@ namespace telerobot::planner {
 using detail::GridPoint;
 using detail::Side;
 
+namespace {
+
+// The time scaler's working vectors, kept from one plan to the next in each planning thread:
+// allocated afresh, their pages were faulted in (and zeroed by the kernel) on every plan,
+// a tenth of planning a long path. Kept up to a bound, so that one very long plan does not
+// pin its memory for the life of the thread.
+struct Workspace {
+  static constexpr std::size_t kKeepPoints = std::size_t{1} << 18;  // ~40 MB in all
+  std::vector<GridPoint> grid;
+  std::vector<double> mvc, back;
+  std::vector<std::size_t> lowered, back_changed, violated, still, rechecked;  // grid and interval indices
+  std::vector<char> recheck;
+
+  void trim() noexcept {
+    if (grid.capacity() <= kKeepPoints) return;
+    *this = Workspace{};
+  }
+};
+
+struct WorkspaceTrim {
+  Workspace& ws;
+  ~WorkspaceTrim() { ws.trim(); }
+};
+
+thread_local Workspace t_workspace;
+
+}  // namespace
+
 TimeScaler::TimeScaler(const arm::Kinematics& kinematics, const JointLimits& limits, double safety)
     : kinematics_(kinematics), limits_(limits), safety_(safety) {}
 
@@ -23,9 +51,11 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
                   limits_.max_acceleration[2] * safety_);
   const Vec3 vmax(limits_.max_velocity[0] * safety_, limits_.max_velocity[1] * safety_,
                   limits_.max_velocity[2] * safety_);
-  std::vector<GridPoint> grid;
+  Workspace& ws = t_workspace;
+  const WorkspaceTrim trim{ws};
+  std::vector<GridPoint>& grid = ws.grid;
   detail::build_grid({kinematics_, limits_, vmax, refuse_slow_lines_, name_leg, max_grid_step_m}, path, grid);
-  std::vector<double> mvc;
+  std::vector<double>& mvc = ws.mvc;
   detail::limit_curve(grid, amax, mvc);
   const std::size_t n = grid.size();
   auto range = [&](const GridPoint& g, double x, double& lo, double& hi) {
@@ -45,7 +75,9 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
       double lo0, hi0;
       if (!range(grid[k], xk, lo0, hi0)) lo0 = 0.0;
       u = std::min(std::max(lo0, lo1), 0.0);
-      xk = std::min(mvc[k], next - 2.0 * ds * u);
+      const double again = std::min(mvc[k], next - 2.0 * ds * u);
+      if (again == xk) break;  // a fixed point: the iterations left would give it again
+      xk = again;
     }
     return std::max(0.0, xk);
   };
@@ -58,14 +90,17 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
       double lo1, hi1;
       if (!range(grid[k + 1], next, lo1, hi1)) break;
       const double u = std::min(hi0, hi1);
-      next = std::max(0.0, std::min(back_next, xk + 2.0 * ds * u));
+      const double again = std::max(0.0, std::min(back_next, xk + 2.0 * ds * u));
+      if (again == next) break;  // a fixed point
+      next = again;
     }
     return next;
   };
+  const Vec3 accel_ok(amax[0] / safety_ * 0.999, amax[1] / safety_ * 0.999, amax[2] / safety_ * 0.999);
   auto joint_ok = [&](const GridPoint& g, double xx, double u) {
     auto side_ok = [&](const Side& side) {
       for (Eigen::Index i = 0; i < 3; ++i) {
-        if (std::abs(side.a[i] * u + side.b[i] * xx) > amax[i] / safety_ * 0.999) return false;
+        if (std::abs(side.a[i] * u + side.b[i] * xx) > accel_ok[i]) return false;
       }
       return true;
     };
@@ -81,13 +116,19 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
   // where it can differ: back[k] depends on mvc[k] and back[k + 1] alone, x[k + 1] on x[k]
   // and back[k + 1], so a change stops spreading where a value comes out as before. (The
   // whole grid planned again 6 times cost two thirds of planning a 100-waypoint path.)
-  std::vector<double> back(n), x(n);
-  std::vector<std::size_t> lowered, back_changed, violated, still;  // grid and interval indices
-  std::vector<char> recheck(n, 0);
+  std::vector<double>& back = ws.back;
+  back.resize(n);  // every element is written by the first pass
+  std::vector<double> x(n);
+  std::vector<std::size_t>&lowered = ws.lowered, &back_changed = ws.back_changed, &violated = ws.violated,
+  &still = ws.still, &rechecked = ws.rechecked;
+  lowered.clear();
+  violated.clear();
+  std::vector<char>& recheck = ws.recheck;
+  recheck.assign(n, 0);  // an abandoned plan may have left marks
   for (int repair = 0; repair < 30; ++repair) {
     check_planning_stopped();
     const bool first = repair == 0;
-    std::vector<std::size_t> rechecked;
+    rechecked.clear();
     // Backward from every lowered point (first pass: from the end), descending.
     back_changed.clear();
     if (first) {
