@@ -2,6 +2,8 @@
 // every grid point, and the speed caps the assigned speed and the joint velocities set.
 #include "scaling_grid.hpp"
 
+#include "lu3.hpp"
+
 #include <sstream>
 #include <string>
 
@@ -30,7 +32,7 @@ Side side_at(const GridInput& in, const PathPiece& piece, double local_s, double
                 in.name_leg(piece.leg) + " passes " + format_point(pp.p) + ": " + why.message);
   }
   const arm::Mat3 jac = in.kinematics.jacobian(q);
-  const Eigen::PartialPivLU<arm::Mat3> lu(jac);
+  const Lu3 lu(jac);
   const Vec3 dq = lu.solve(pp.dp);
   // d(J)/ds * q' by a central difference of the Jacobian along q'.
   constexpr double h = 1e-6;
