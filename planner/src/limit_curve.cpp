@@ -65,10 +65,20 @@ void limit_curve(const std::vector<GridPoint>& grid, const Vec3& amax, std::vect
       }
     }
     double a = 0.0, b = std::isfinite(cap) ? cap : 100.0;
-    for (int it = 0; it < 60; ++it) {
-      const double mid = 0.5 * (a + b);
-      const bool feasible = mid <= below || (mid < above && acceleration_range(grid[k], amax, mid, lo, hi));
-      (feasible ? a : b) = mid;
+    if (above < kInf) {
+      // Every midpoint tested lies strictly inside (below, above).
+      const BracketedRange inside(grid[k], amax, below, above);
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (a + b);
+        const bool feasible = mid <= below || (mid < above && inside.feasible(mid));
+        (feasible ? a : b) = mid;
+      }
+    } else {
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (a + b);
+        const bool feasible = mid <= below || (mid < above && acceleration_range(grid[k], amax, mid, lo, hi));
+        (feasible ? a : b) = mid;
+      }
     }
     mvc[k] = a;
   }
