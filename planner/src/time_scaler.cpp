@@ -12,34 +12,6 @@ namespace telerobot::planner {
 using detail::GridPoint;
 using detail::Side;
 
-namespace {
-
-// The time scaler's working vectors, kept from one plan to the next in each planning thread:
-// allocated afresh, their pages were faulted in (and zeroed by the kernel) on every plan,
-// a tenth of planning a long path. Kept up to a bound, so that one very long plan does not
-// pin its memory for the life of the thread.
-struct Workspace {
-  static constexpr std::size_t kKeepPoints = std::size_t{1} << 18;  // ~40 MB in all
-  std::vector<GridPoint> grid;
-  std::vector<double> mvc, back;
-  std::vector<std::size_t> lowered, back_changed, violated, still, rechecked;  // grid and interval indices
-  std::vector<char> recheck;
-
-  void trim() noexcept {
-    if (grid.capacity() <= kKeepPoints) return;
-    *this = Workspace{};
-  }
-};
-
-struct WorkspaceTrim {
-  Workspace& ws;
-  ~WorkspaceTrim() { ws.trim(); }
-};
-
-thread_local Workspace t_workspace;
-
-}  // namespace
-
 TimeScaler::TimeScaler(const arm::Kinematics& kinematics, const JointLimits& limits, double safety)
     : kinematics_(kinematics), limits_(limits), safety_(safety) {}
 
@@ -51,11 +23,9 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
                   limits_.max_acceleration[2] * safety_);
   const Vec3 vmax(limits_.max_velocity[0] * safety_, limits_.max_velocity[1] * safety_,
                   limits_.max_velocity[2] * safety_);
-  Workspace& ws = t_workspace;
-  const WorkspaceTrim trim{ws};
-  std::vector<GridPoint>& grid = ws.grid;
+  std::vector<GridPoint> grid;
   detail::build_grid({kinematics_, limits_, vmax, refuse_slow_lines_, name_leg, max_grid_step_m}, path, grid);
-  std::vector<double>& mvc = ws.mvc;
+  std::vector<double> mvc;
   detail::limit_curve(grid, amax, mvc);
   const std::size_t n = grid.size();
   auto range = [&](const GridPoint& g, double x, double& lo, double& hi) {
@@ -116,15 +86,9 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
   // where it can differ: back[k] depends on mvc[k] and back[k + 1] alone, x[k + 1] on x[k]
   // and back[k + 1], so a change stops spreading where a value comes out as before. (The
   // whole grid planned again 6 times cost two thirds of planning a 100-waypoint path.)
-  std::vector<double>& back = ws.back;
-  back.resize(n);  // every element is written by the first pass
-  std::vector<double> x(n);
-  std::vector<std::size_t>&lowered = ws.lowered, &back_changed = ws.back_changed, &violated = ws.violated,
-  &still = ws.still, &rechecked = ws.rechecked;
-  lowered.clear();
-  violated.clear();
-  std::vector<char>& recheck = ws.recheck;
-  recheck.assign(n, 0);  // an abandoned plan may have left marks
+  std::vector<double> back(n), x(n);
+  std::vector<std::size_t> lowered, back_changed, violated, still, rechecked;  // grid and interval indices
+  std::vector<char> recheck(n, 0);
   for (int repair = 0; repair < 30; ++repair) {
     check_planning_stopped();
     const bool first = repair == 0;
