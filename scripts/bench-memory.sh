@@ -10,7 +10,7 @@
 #   scripts/bench-memory.sh                       (TELEROBOT_BUILD_DIR, default build)
 # Environment: TELEROBOT_BENCH_LEVELS (100,200,400), TELEROBOT_BENCH_SLOW (100 slow readers),
 # TELEROBOT_BENCH_SLOW_S (20), TELEROBOT_BENCH_MOTION_VELOCITY (0.015 m/s: the paper's 0.47 m
-# path in about 31 s plus the approach, twice), TELEROBOT_BENCH_PHASES (observers,slow,motion),
+# path in about 31 s plus the approach, twice), TELEROBOT_BENCH_PHASES (default,full,slow,motion),
 # TELEROBOT_BENCH_RT_PRIORITY (80 as root, as in production: SCHED_FIFO and mlockall; 0
 # otherwise), TELEROBOT_BENCH_KEEP=1 keeps the temp dir.
 set -euo pipefail
@@ -21,7 +21,7 @@ levels=${TELEROBOT_BENCH_LEVELS:-100,200,400}
 slow=${TELEROBOT_BENCH_SLOW:-100}
 slow_s=${TELEROBOT_BENCH_SLOW_S:-20}
 velocity=${TELEROBOT_BENCH_MOTION_VELOCITY:-0.015}
-phases=${TELEROBOT_BENCH_PHASES:-observers,slow,motion}
+phases=${TELEROBOT_BENCH_PHASES:-default,full,slow,motion}
 rt_priority=${TELEROBOT_BENCH_RT_PRIORITY:-$([ "$(id -u)" = 0 ] && echo 80 || echo 0)}
 tmp=$(mktemp -d)
 pids=()

@@ -2,11 +2,11 @@
 // (127.0.0.1 only) through the phases of issue 9's memory figures and reads the server's
 // memory from /proc/PID/status (VmRSS, RssAnon) and /proc/PID/smaps_rollup (Private_Dirty)
 // between them:
-//   observers  0, then each of --levels (100, 200, 400) idle WebSocket observers over TLS, each
-//              subscribed at the default rate (hello.rate_hz) and then, in a second round, at the
-//              full control rate, reading everything; after each round every observer
-//              disconnects and memory is read again. Bytes per connection is the least-squares
-//              slope of memory over the number of observers.
+//   default    0, then each of --levels (100, 200, 400) idle WebSocket observers over TLS, each
+//   full       subscribed at the default rate (hello.rate_hz), or at the full control rate,
+//              reading everything; then every observer disconnects and memory is read again;
+//              the same a second time. Bytes per connection is the least-squares slope of
+//              memory over the number of observers connected.
 //   slow       --slow N observers at the full rate that stop reading (ws.pause(): the socket is
 //              no longer read, so the TCP window closes and the server's per-client queue,
 //              stream.send_buffer_limit_bytes, fills and drops); memory every 2 s for --slow-s
@@ -17,7 +17,7 @@
 //
 //   node tests/bench/memory-load.mjs --port P --pid PID --ca FILE --observer-token T
 //        --operator-token T --data-dir DIR [--levels 100,200,400] [--settle-s 4]
-//        [--slow 100] [--slow-s 20] [--motion-velocity 0.01] [--phases observers,slow,motion]
+//        [--slow 100] [--slow-s 20] [--motion-velocity 0.01] [--phases default,full,slow,motion]
 //   → one JSON line on stdout; progress on stderr.
 //
 // The client is kept light: telemetry messages are recognised by their prefix and not parsed.
@@ -38,7 +38,7 @@ const { values: opt } = parseArgs({
     levels: { type: 'string', default: '100,200,400' }, 'settle-s': { type: 'string', default: '4' },
     slow: { type: 'string', default: '100' }, 'slow-s': { type: 'string', default: '20' },
     'motion-velocity': { type: 'string', default: '0.015' },
-    phases: { type: 'string', default: 'observers,slow,motion' },
+    phases: { type: 'string', default: 'default,full,slow,motion' },
   },
 });
 const port = Number(opt.port);
@@ -297,17 +297,16 @@ const out = { server_pid: pid, idle: null };
 await sleep(1000);
 out.idle = memMiB(await mem());
 out.idle.threads = memOnce().threads;
-if (phases.has('observers')) {
-  const d = await observerRound('default');
-  const f = await observerRound('full');
-  // A second default round after the full one: memory that a connect/disconnect cycle keeps
-  // would add up here; memory the allocator keeps for reuse would not.
-  const d2 = await observerRound('default');
-  out.observers = { default_rate: d, full_rate: f, default_rate_again: d2,
-    leak_check: { rss_anon_after_round_1_mib: MiB(d._after.rss_anon), after_round_2_mib: MiB(f._after.rss_anon),
-      after_round_3_mib: MiB(d2._after.rss_anon),
-      round_3_minus_round_2_mib: MiB(d2._after.rss_anon - f._after.rss_anon) } };
-  for (const r of [d, f, d2]) { delete r._before; delete r._after; }
+for (const rate of ['default', 'full']) {
+  if (!phases.has(rate)) continue;
+  // Twice on the same server: memory that a connect/disconnect cycle keeps would add up in the
+  // second round; memory the allocator keeps for reuse would not.
+  const first = await observerRound(rate);
+  const second = await observerRound(rate);
+  out.observers = { first, second,
+    leak_check: { rss_anon_after_round_1_mib: MiB(first._after.rss_anon), after_round_2_mib: MiB(second._after.rss_anon),
+      round_2_minus_round_1_mib: MiB(second._after.rss_anon - first._after.rss_anon) } };
+  for (const r of [first, second]) { delete r._before; delete r._after; }
 }
 if (phases.has('slow')) out.slow_readers = await slowRound(Number(opt.slow), Number(opt['slow-s']));
 if (phases.has('motion')) {
