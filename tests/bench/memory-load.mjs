@@ -99,7 +99,8 @@ function request(method, p, { token, body, sink } = {}) {
   });
 }
 async function metrics() {
-  const r = await request('GET', '/metrics', { token: observerToken });
+  // A failed read (the server busy with hundreds of handshakes on a loaded machine) is null, not fatal.
+  const r = await request('GET', '/metrics', { token: observerToken }).catch(() => ({ text: '' }));
   const get = (name) => { const m = r.text.match(new RegExp(`^${name} (\\S+)`, 'm')); return m ? Number(m[1]) : null; };
   return { streams_open: get('telerobot_streams_open'),
     dropped: get('telerobot_stream_messages_dropped_total'), sent: get('telerobot_stream_messages_sent_total'),
@@ -198,7 +199,7 @@ async function slowRound(n, seconds) {
     await sleep(2000);
     const m = memOnce(); const x = await metrics();
     series.push({ t_s: round((Date.now() - t0) / 1000, 1), rss_anon_mib: MiB(m.rss_anon), private_dirty_mib: MiB(m.private_dirty),
-      dropped: x.dropped - m0.dropped, streams_open: x.streams_open });
+      dropped: x.dropped === null || m0.dropped === null ? null : x.dropped - m0.dropped, streams_open: x.streams_open });
   }
   const during = await mem(); const m1 = await metrics();
   const peak = Math.max(...series.map((s) => s.rss_anon_mib));
@@ -215,7 +216,7 @@ async function slowRound(n, seconds) {
     before: memMiB(before), end: memMiB(during), peak_rss_anon_mib: peak,
     rss_anon_growth_second_half_mib: round(lateGrowth, 2),
     bytes_per_slow_reader: { rss_anon: round((during.rss_anon - before.rss_anon) / n), private_dirty: round((during.private_dirty - before.private_dirty) / n) },
-    server_dropped_messages: m1.dropped - m0.dropped,
+    server_dropped_messages: m1.dropped === null || m0.dropped === null ? null : m1.dropped - m0.dropped,
     series,
     after_disconnect: { ...memMiB(after), rss_anon_above_before_mib: MiB(after.rss_anon - before.rss_anon) },
   };
