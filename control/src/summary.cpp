@@ -13,6 +13,14 @@ double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
   return (p - (a + t * ab)).norm();
 }
 
+// Grows a per-cycle vector by doubling, but never past the cap: past 2^20 cycles plain doubling
+// would reserve 2^21 for a cap of 1.2 M, 40 % more memory than it can ever use.
+template <typename T>
+void reserve_for_one_more(std::vector<T>& v, std::size_t cap) {
+  if (v.size() < v.capacity()) return;
+  v.reserve(std::min(cap, std::max<std::size_t>(1024, 2 * v.capacity())));
+}
+
 }  // namespace
 
 SummaryAccumulator::SummaryAccumulator(double period_s, planner::JointLimits limits)
@@ -20,6 +28,8 @@ SummaryAccumulator::SummaryAccumulator(double period_s, planner::JointLimits lim
 
 void SummaryAccumulator::add(const Vec3& x_ref, const Vec3& x, const JointArray& q_ref, bool deadline_miss) {
   if (cycles_ < kMaxCycles) {
+    reserve_for_one_more(x_ref_, kMaxCycles);
+    reserve_for_one_more(x_, kMaxCycles);
     x_ref_.push_back(x_ref);
     x_.push_back(x);
     const std::size_t n = x_ref_.size();
@@ -35,7 +45,10 @@ void SummaryAccumulator::add(const Vec3& x_ref, const Vec3& x, const JointArray&
       for (std::size_t j = first; j < n; ++j) radius = std::max(radius, (x_ref_[j] - centre).norm());
       blocks_.push_back({centre, radius});
     }
-    while (contour_.size() + kContourWindowCycles < n) contour_.push_back(contour_at(contour_.size(), n));
+    while (contour_.size() + kContourWindowCycles < n) {
+      reserve_for_one_more(contour_, kMaxCycles);
+      contour_.push_back(contour_at(contour_.size(), n));
+    }
   }
   if (deadline_miss) ++deadline_misses_;
   if (cycles_ >= 1) {
