@@ -35,6 +35,7 @@ add_subdirectory(rt_core)
 add_subdirectory(arm)
 add_subdirectory(planner)
 add_subdirectory(control)
+add_subdirectory(proto)
 add_subdirectory(apps)
 if(TELEROBOT_BUILD_SERVER)
   add_subdirectory(server)
@@ -49,7 +50,7 @@ endif()
 # Formatting check: `cmake --build build --target format-check` (and `format` to apply).
 file(GLOB_RECURSE TELEROBOT_ALL_SOURCES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/core/*.[ch]pp ${PROJECT_SOURCE_DIR}/rt_core/*.[ch]pp ${PROJECT_SOURCE_DIR}/arm/*.[ch]pp
-  ${PROJECT_SOURCE_DIR}/planner/*.[ch]pp ${PROJECT_SOURCE_DIR}/control/*.[ch]pp
+  ${PROJECT_SOURCE_DIR}/planner/*.[ch]pp ${PROJECT_SOURCE_DIR}/control/*.[ch]pp ${PROJECT_SOURCE_DIR}/proto/*.[ch]pp
   ${PROJECT_SOURCE_DIR}/apps/*.[ch]pp ${PROJECT_SOURCE_DIR}/server/*.[ch]pp
   ${PROJECT_SOURCE_DIR}/client/*.[ch]pp ${PROJECT_SOURCE_DIR}/tests/*.[ch]pp)
 find_program(CLANG_FORMAT_EXE clang-format)

@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "telerobot/control/controller.hpp"
-#include "telerobot/control/json_io.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 namespace fs = std::filesystem;
 using namespace telerobot;
@@ -28,15 +28,16 @@ int main(int argc, char** argv) {
     control::ControllerOptions options;
     options.robot = arm::RobotConfig::load(robot_file);
     options.data_dir = scratch;
+    options.motion_info_codec = wire::motion_info_codec();
     options.rt_priority = priority;
     options.rt_cpu = cpu;
     options.record_retention = 2;
     control::Controller controller(options);
     controller.start();
-    const auto request = control::motion_request_from_json(
-        control::json::parse(R"({"mode":"high","velocity":0.05,"allowance":0.002,
+    const auto request =
+        wire::motion_request_from_json(wire::json::parse(R"({"mode":"high","velocity":0.05,"allowance":0.002,
           "waypoints":[[0.227,0.034,0.360],[0.318,0.067,0.255],[0.280,-0.100,0.300],[0.227,0.034,0.360]]})"),
-        options.robot);
+                                       options.robot);
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
     int motions = 0;
     while (std::chrono::steady_clock::now() < end) {
@@ -48,20 +49,20 @@ int main(int argc, char** argv) {
     }
     const control::LoopMetrics m = controller.metrics();
     controller.shutdown();
-    control::json out = {{"period_s", m.period_s},
-                         {"cycles", m.cycles},
-                         {"wake_latency_us",
-                          {{"p50", m.wake_latency_us.p50},
-                           {"p99", m.wake_latency_us.p99},
-                           {"p999", m.wake_latency_us.p999},
-                           {"max", m.wake_latency_us.max}}},
-                         {"deadline_misses", m.deadline_misses},
-                         {"skipped_periods", m.skipped_periods},
-                         {"loop_compute_us",
-                          {{"p50", m.compute_us.p50}, {"p99", m.compute_us.p99}, {"max", m.compute_us.max}}},
-                         {"realtime", m.realtime_scheduling},
-                         {"underruns", m.underruns},
-                         {"motions_started", motions}};
+    wire::json out = {{"period_s", m.period_s},
+                      {"cycles", m.cycles},
+                      {"wake_latency_us",
+                       {{"p50", m.wake_latency_us.p50},
+                        {"p99", m.wake_latency_us.p99},
+                        {"p999", m.wake_latency_us.p999},
+                        {"max", m.wake_latency_us.max}}},
+                      {"deadline_misses", m.deadline_misses},
+                      {"skipped_periods", m.skipped_periods},
+                      {"loop_compute_us",
+                       {{"p50", m.compute_us.p50}, {"p99", m.compute_us.p99}, {"max", m.compute_us.max}}},
+                      {"realtime", m.realtime_scheduling},
+                      {"underruns", m.underruns},
+                      {"motions_started", motions}};
     std::cout << out.dump(2) << std::endl;
     fs::remove_all(scratch);
     return 0;

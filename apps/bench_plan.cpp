@@ -16,9 +16,9 @@
 #include <memory>
 #include <random>
 
-#include "telerobot/control/json_io.hpp"
 #include "telerobot/control/motion_engine.hpp"
 #include "telerobot/error.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 namespace fs = std::filesystem;
 using namespace telerobot;
@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
     const arm::RobotConfig robot = arm::RobotConfig::load(robot_file);
     const arm::Kinematics kinematics(robot);
     std::ifstream in(paper_file);
-    planner::MotionRequest paper = control::motion_request_from_json(control::json::parse(in), robot);
+    planner::MotionRequest paper = wire::motion_request_from_json(wire::json::parse(in), robot);
     const planner::Mode planner_mode = mode == "high" ? planner::Mode::high : planner::Mode::low;
     paper.mode = planner_mode;
 
@@ -153,11 +153,12 @@ int main(int argc, char** argv) {
 
     control::EngineOptions options;
     options.records_dir = scratch;
+    options.motion_info_codec = wire::motion_info_codec();
     auto fifos = std::make_unique<rt::LoopFifos>();
     const control::MotionEngine engine(robot, *fifos, options, robot.home);
     const arm::JointArray from = engine.hold_position();
 
-    control::json out_cases = control::json::array();
+    wire::json out_cases = wire::json::array();
     for (const Case& c : cases) {
       if (!only.empty() && std::find(only.begin(), only.end(), c.name) == only.end()) continue;
       const control::PlanResult first = engine.plan(c.request, from);  // untimed: warms the caches
@@ -194,7 +195,7 @@ int main(int argc, char** argv) {
            // time less the time other processes held the core.
            {"plan_cpu_us", {{"p50", percentile(cpu_us, 0.50)}, {"p99", percentile(cpu_us, 0.99)}}}});
     }
-    const control::json out = {{"mode", mode}, {"seed", seed}, {"cases", out_cases}};
+    const wire::json out = {{"mode", mode}, {"seed", seed}, {"cases", out_cases}};
     std::cout << out.dump(2) << std::endl;
     fs::remove_all(scratch);
     return 0;

@@ -6,9 +6,9 @@
 #include <fstream>
 #include <iostream>
 
-#include "telerobot/control/json_io.hpp"
 #include "telerobot/control/lockstep.hpp"
 #include "telerobot/error.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 namespace fs = std::filesystem;
 using namespace telerobot;
@@ -34,14 +34,15 @@ int main(int argc, char** argv) {
   try {
     const arm::RobotConfig robot = arm::RobotConfig::load(robot_file);
     std::ifstream in(request_file);
-    const control::json body = control::json::parse(in);
-    const planner::MotionRequest request = control::motion_request_from_json(body, robot);
+    const wire::json body = wire::json::parse(in);
+    const planner::MotionRequest request = wire::motion_request_from_json(body, robot);
     arm::JointArray q0 = robot.home;
     if (start == "first")
       q0 = arm::Kinematics(robot).inverse_or_throw(request.waypoints.front(), "waypoint 1");
 
     control::EngineOptions options;
     options.records_dir = scratch;
+    options.motion_info_codec = wire::motion_info_codec();
     options.operator_rtt_s = rtt_ms / 1000.0;
     control::LockstepSystem system(robot, options, q0);
     const auto began = std::chrono::steady_clock::now();
@@ -51,7 +52,7 @@ int main(int argc, char** argv) {
       const auto record = system.engine().record_path(info.id);
       if (record) fs::copy_file(*record, csv_file, fs::copy_options::overwrite_existing);
     }
-    control::json out = info.summary ? control::to_json(*info.summary) : control::json::object();
+    wire::json out = info.summary ? wire::to_json(*info.summary) : wire::json::object();
     if (!info.message.empty()) out["message"] = info.message;
     const double simulated = static_cast<double>(system.loop().cycles()) * robot.control_period_s;
     out["simulated_time_s"] = simulated;

@@ -46,7 +46,7 @@ telerobot_warnings(telerobot_server)
 target_include_directories(telerobot_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(telerobot_server PUBLIC ${TELEROBOT_NET_DEFINES})
 target_link_libraries(telerobot_server
-  PUBLIC telerobot::control Boost::headers OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog Threads::Threads)
+  PUBLIC telerobot::control telerobot::wire Boost::headers OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog Threads::Threads)
 target_link_libraries(telerobot_server PRIVATE PkgConfig::SYSTEMD PkgConfig::MOSQUITTO)
 
 add_executable(telerobotd src/main.cpp)

@@ -12,7 +12,7 @@ foreach(src IN LISTS TELEROBOT_UNIT_TESTS)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   telerobot_warnings(${name})
-  target_link_libraries(${name} PRIVATE telerobot::control GTest::gtest GTest::gtest_main Threads::Threads)
+  target_link_libraries(${name} PRIVATE telerobot::control telerobot::wire GTest::gtest GTest::gtest_main Threads::Threads)
   target_compile_definitions(${name} PRIVATE TELEROBOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
@@ -44,6 +44,13 @@ if(TARGET telerobotctl)
             $<TARGET_FILE:telerobotctl>)
   set_tests_properties(telerobotctl_links_only_core_and_wire PROPERTIES LABELS unit)
 endif()
+
+# The motion core knows nothing of JSON: the wire format is telerobot::wire (proto/), which
+# depends on the core, not the other way. Fails, naming the lines, if a file under control/
+# includes nlohmann or the wire headers.
+add_test(NAME control_includes_no_json
+  COMMAND sh -c "! grep -rnE '#[[:space:]]*include[[:space:]]*[<\"](nlohmann|telerobot/wire)/' \"$0\"" ${PROJECT_SOURCE_DIR}/control)
+set_tests_properties(control_includes_no_json PROPERTIES LABELS unit)
 
 # telerobot-bench-plan, briefly: its JSON has the four cases with their figures (a smoke
 # test; the speed is what the benchmark prints, never a pass/fail criterion).

@@ -45,6 +45,7 @@ struct Controller::Impl {
     e.bounds.max_queued_increments = o.max_queued_increments;
     e.approach_speed_m_s = o.approach_speed_m_s;
     e.watchdog_stops_high_level = o.watchdog_stops_high_level;
+    e.motion_info_codec = o.motion_info_codec;
     return e;
   }
 

@@ -8,7 +8,6 @@
 #include <fstream>
 #include <functional>
 
-#include "telerobot/control/json_io.hpp"
 #include "telerobot/control/local_loop.hpp"
 #include "telerobot/error.hpp"
 #include "telerobot/planner/planners.hpp"
@@ -109,7 +108,8 @@ MotionEngine::MotionEngine(const arm::RobotConfig& robot, rt::LoopFifos& fifos, 
       fifos_(fifos),
       options_(std::move(options)),
       limits_(planner::robot_limits(robot)),
-      history_(options_.records_dir, options_.record_retention, options_.record_retention_bytes) {
+      history_(options_.records_dir, options_.record_retention, options_.record_retention_bytes,
+               options_.motion_info_codec) {
   last_.q = initial_q;
   last_.q_ref = initial_q;
 }

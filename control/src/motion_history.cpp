@@ -3,14 +3,13 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
-
-#include "telerobot/control/json_io.hpp"
+#include <iterator>
 
 namespace telerobot::control {
 
 MotionHistory::MotionHistory(std::filesystem::path records_dir, std::size_t retention,
-                             uint64_t retention_bytes)
-    : dir_(std::move(records_dir)), retention_(retention), retention_bytes_(retention_bytes) {
+                             uint64_t retention_bytes, MotionInfoCodec codec)
+    : dir_(std::move(records_dir)), codec_(codec), retention_(retention), retention_bytes_(retention_bytes) {
   std::filesystem::create_directories(dir_);
   std::vector<std::filesystem::path> records;
   for (const auto& entry : std::filesystem::directory_iterator(dir_)) {
@@ -19,18 +18,7 @@ MotionHistory::MotionHistory(std::filesystem::path records_dir, std::size_t rete
   std::sort(records.begin(), records.end());
   for (const auto& record : records) {
     const std::string id = record.stem().string();
-    MotionInfo info;
-    try {
-      auto meta = record;
-      std::ifstream file(meta.replace_extension(".json"));
-      if (!file) throw std::runtime_error("no summary");
-      info = motion_info_from_json(json::parse(file));
-    } catch (const std::exception&) {
-      // A motion the controller did not finish (killed mid-run): keep its record.
-      info.id = id;
-      info.status = MotionStatus::failed;
-      info.message = "the controller stopped before this motion ended; its record ends there";
-    }
+    MotionInfo info = load_summary(id);
     unsigned long long number = 0;
     if (std::sscanf(id.c_str(), "m-%llu", &number) == 1)
       next_number_ = std::max<uint64_t>(next_number_, number + 1);
@@ -39,6 +27,24 @@ MotionHistory::MotionHistory(std::filesystem::path records_dir, std::size_t rete
     bytes_ += sizes_.back();
   }
   apply_retention();
+}
+
+MotionInfo MotionHistory::load_summary(const std::string& id) const {
+  if (codec_) {
+    std::ifstream file(dir_ / (id + ".json"));
+    if (file) {
+      const std::string text{std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>()};
+      if (auto info = codec_.decode(text)) return *info;
+    }
+  }
+  // A motion the controller did not finish (killed mid-run), or a summary this history
+  // cannot read: keep its record.
+  MotionInfo info;
+  info.id = id;
+  info.status = MotionStatus::failed;
+  info.message = codec_ ? "the controller stopped before this motion ended; its record ends there"
+                        : "this motion's summary was not read (no summary codec)";
+  return info;
 }
 
 uint64_t MotionHistory::files_size(const std::string& id) const {
@@ -58,9 +64,10 @@ std::string MotionHistory::next_id() {
 }
 
 void MotionHistory::add(const MotionInfo& info) {
-  std::ofstream file(dir_ / (info.id + ".json"));
-  file << to_json(info).dump() << '\n';
-  file.close();
+  if (codec_) {
+    std::ofstream file(dir_ / (info.id + ".json"));
+    file << codec_.encode(info) << '\n';
+  }
   entries_.push_back(info);
   sizes_.push_back(files_size(info.id));
   bytes_ += sizes_.back();

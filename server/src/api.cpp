@@ -10,7 +10,7 @@
 #include "live_watchdog.hpp"
 #include "metrics.hpp"
 #include "stream_hub.hpp"
-#include "telerobot/control/json_io.hpp"
+#include "telerobot/wire/json_io.hpp"
 #include "worker.hpp"
 
 namespace telerobot::server {
@@ -115,7 +115,7 @@ json Api::lock_json() const {
 
 json Api::state_json() const {
   const auto s = controller_.state();
-  json j = control::to_json(s);
+  json j = wire::to_json(s);
   j["lock"] = lock_json();
   return j;
 }
@@ -316,8 +316,8 @@ std::optional<ApiResponse> Api::route_api(const CallPtr& call, std::string_view 
   if (path == "/api/v1/robot") {
     if (m != "GET") method_not_allowed("GET");
     authenticate(*call, false);
-    json j = control::robot_to_json(controller_.robot());
-    j["request_bounds"] = control::to_json(controller_.bounds());
+    json j = wire::robot_to_json(controller_.robot());
+    j["request_bounds"] = wire::to_json(controller_.bounds());
     return json_response(200, j);
   }
   if (path == "/api/v1/state") {

@@ -7,7 +7,7 @@
 #include "api_call.hpp"
 #include "json_body.hpp"
 #include "live_watchdog.hpp"
-#include "telerobot/control/json_io.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 namespace telerobot::server {
 
@@ -46,20 +46,20 @@ std::optional<ApiResponse> Api::motions_route(const CallPtr& call, std::string_v
     if (m == "GET") {
       authenticate(*call, false);
       json list = json::array();
-      for (const auto& info : controller_.motions()) list.push_back(control::to_json(info));
+      for (const auto& info : controller_.motions()) list.push_back(wire::to_json(info));
       return json_response(200, {{"motions", list}});
     }
     if (m != "POST") method_not_allowed("GET, POST");
     const Principal who = authenticate(*call, true);
     command_gate(who, false);
     auto request =
-        control::motion_request_from_json(body_json(req, false), controller_.robot(), controller_.bounds());
+        wire::motion_request_from_json(body_json(req, false), controller_.robot(), controller_.bounds());
     lock_.require(who.identity);  // early, for a quick answer; checked again at the start
     offload(call, [this, who, request = std::move(request)] {
       // Planning takes a while: the lock may have moved meanwhile. The gate checks it again
       // under the controller's lock, atomically with the start.
       const auto info = controller_.start_motion(request, [&] { lock_.require(who.identity); });
-      auto r = json_response(201, control::to_json(info));
+      auto r = json_response(201, wire::to_json(info));
       r.headers.emplace_back("Location", "/api/v1/motions/" + info.id);
       return r;
     });
@@ -75,7 +75,7 @@ std::optional<ApiResponse> Api::motions_route(const CallPtr& call, std::string_v
   authenticate(*call, false);
   const auto info = controller_.motion(id);
   if (!info) throw Error(ErrorKind::not_found, "motion_not_found", "no motion with id " + id);
-  if (tail.empty()) return json_response(200, control::to_json(*info));
+  if (tail.empty()) return json_response(200, wire::to_json(*info));
   return record_csv(id, *info);
 }
 
@@ -121,16 +121,16 @@ std::optional<ApiResponse> Api::commands_route(const CallPtr& call, std::string_
   if (path == "/api/v1/plans") {
     command_gate(who, false);
     auto request =
-        control::motion_request_from_json(body_json(req, false), controller_.robot(), controller_.bounds());
+        wire::motion_request_from_json(body_json(req, false), controller_.robot(), controller_.bounds());
     offload(call, [this, request = std::move(request)] {
-      return json_response(200, control::to_json(controller_.plan(request)));
+      return json_response(200, wire::to_json(controller_.plan(request)));
     });
     return std::nullopt;
   }
   if (path == "/api/v1/increments") {
     if (!increments_.allow(who.identity))
       throw HttpError{429, "rate_limited", "too many increments per second"};
-    const auto inc = control::increment_from_json(body_json(req, false), controller_.bounds());
+    const auto inc = wire::increment_from_json(body_json(req, false), controller_.bounds());
     const auto ack = controller_.submit_increment(inc, [&] {
       lock_.require(who.identity);
       watchdog_.note_activity(0);

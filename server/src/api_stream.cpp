@@ -7,7 +7,7 @@
 #include "json_body.hpp"
 #include "live_watchdog.hpp"
 #include "stream_hub.hpp"
-#include "telerobot/control/json_io.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 namespace telerobot::server {
 
@@ -85,7 +85,7 @@ std::string Api::handle_stream_message(const Principal& who, uint64_t stream_id,
         return stream_error(seq, "rate_limited", "too many increments per second");
       json body = msg;
       body.erase("type");
-      const auto inc = control::increment_from_json(body, controller_.bounds());
+      const auto inc = wire::increment_from_json(body, controller_.bounds());
       const auto ack = controller_.submit_increment(inc, [&] {
         lock_.require(who.identity);
         watchdog_.note_activity(stream_id);

@@ -22,8 +22,8 @@
 #include "supervision.hpp"
 #include "telerobot/arm/simulated_arm.hpp"
 #include "telerobot/control/controller.hpp"
-#include "telerobot/control/json_io.hpp"
 #include "telerobot/planner/time_scaling.hpp"
+#include "telerobot/wire/json_io.hpp"
 #include "tls.hpp"
 #include "worker.hpp"
 
@@ -86,6 +86,7 @@ int run(const Flags& flags) {
   control::ControllerOptions options;
   options.robot = arm::RobotConfig::load(config.resolve(config.robot_config));
   options.data_dir = data_dir;
+  options.motion_info_codec = wire::motion_info_codec();
   options.record_retention = config.record_retention;
   options.record_retention_bytes = config.record_retention_bytes;
   options.max_queued_increments = config.max_queued_increments;
@@ -125,7 +126,7 @@ int run(const Flags& flags) {
 
   control::Controller controller(options);
   controller.set_telemetry_sink([&hub](std::span<const control::TelemetrySample> s) { hub.on_samples(s); });
-  controller.set_event_sink([&hub](const control::Event& e) { hub.broadcast(control::to_json(e).dump()); });
+  controller.set_event_sink([&hub](const control::Event& e) { hub.broadcast(wire::to_json(e).dump()); });
   // systemd's watchdog is fed only while both the real-time loop and the non-real-time pump
   // make progress (each check is evaluated every time, so both keep their baselines).
   SystemdNotifier systemd(

@@ -10,7 +10,7 @@ set(TELEROBOT_FUZZ_TARGETS http stream motion frames paths)
 add_library(telerobot_fuzz_server STATIC fuzz_server.cpp)
 telerobot_warnings(telerobot_fuzz_server)
 target_include_directories(telerobot_fuzz_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(telerobot_fuzz_server PUBLIC telerobot::server)
+target_link_libraries(telerobot_fuzz_server PUBLIC telerobot::server telerobot::wire)
 target_compile_definitions(telerobot_fuzz_server PUBLIC TELEROBOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 foreach(name IN LISTS TELEROBOT_FUZZ_TARGETS)

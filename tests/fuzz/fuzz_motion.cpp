@@ -7,7 +7,7 @@
 
 #include "fuzz_server.hpp"
 #include "json_body.hpp"
-#include "telerobot/control/json_io.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 using namespace telerobot;
 
@@ -19,11 +19,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     const auto body = server::parse_json(text, 32);
     if (data[0] & 1) {
-      const auto inc = control::increment_from_json(body, controller.bounds());
+      const auto inc = wire::increment_from_json(body, controller.bounds());
       controller.submit_increment(inc);
       controller.step(20);
     } else {
-      const auto request = control::motion_request_from_json(body, controller.robot(), controller.bounds());
+      const auto request = wire::motion_request_from_json(body, controller.robot(), controller.bounds());
       const auto plan = controller.plan(request);
       const double period = controller.robot().control_period_s;
       fuzz::expect(plan.planned_duration_s <= controller.bounds().max_duration_s + 1.0,

@@ -11,6 +11,7 @@
 #include <spdlog/spdlog.h>
 
 #include "telerobot/arm/robot_config.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 namespace telerobot::fuzz {
 
@@ -58,6 +59,7 @@ control::ControllerOptions FuzzServer::make_options(const server::ServerConfig& 
   control::ControllerOptions o;
   o.robot = arm::RobotConfig::load(config.robot_config);
   o.data_dir = config.data_dir;
+  o.motion_info_codec = wire::motion_info_codec();
   o.record_retention = config.record_retention;
   o.rt_priority = 0;
   o.lockstep = true;

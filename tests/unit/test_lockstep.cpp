@@ -7,11 +7,11 @@
 #include <fstream>
 #include <sstream>
 
-#include "telerobot/control/json_io.hpp"
 #include "telerobot/control/local_loop.hpp"
 #include "telerobot/control/lockstep.hpp"
 #include "telerobot/error.hpp"
 #include "telerobot/planner/planners.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 using telerobot::arm::Vec3;
 
@@ -26,7 +26,7 @@ arm::RobotConfig robot() {
 
 planner::MotionRequest experiment(const std::string& name) {
   std::ifstream in(std::string(TELEROBOT_SOURCE_DIR "/config/experiments/") + name);
-  return control::motion_request_from_json(control::json::parse(in), robot());
+  return wire::motion_request_from_json(wire::json::parse(in), robot());
 }
 
 struct RunResult {
@@ -38,6 +38,7 @@ struct RunResult {
 RunResult run_motion(const planner::MotionRequest& request, double rtt_s, const std::string& dir) {
   control::EngineOptions options;
   options.records_dir = fs::temp_directory_path() / dir;
+  options.motion_info_codec = wire::motion_info_codec();
   fs::remove_all(options.records_dir);
   options.operator_rtt_s = rtt_s;
   control::LockstepSystem system(robot(), options, robot().home);
@@ -157,6 +158,7 @@ struct StarvedRun {
 StarvedRun run_starved(uint64_t starve_cycles) {
   control::EngineOptions options;
   options.records_dir = fs::temp_directory_path() / "telerobot-test-starve";
+  options.motion_info_codec = wire::motion_info_codec();
   fs::remove_all(options.records_dir);
   const planner::MotionRequest request = experiment("paper-high.json");
   const arm::RobotConfig config = robot();
@@ -237,6 +239,7 @@ TEST(Lockstep, ALateSampleNeverStepsTheVelocityCommand) {
 TEST(Lockstep, StopDeceleratesWithinLimitsAndEndsTheMotionStopped) {
   control::EngineOptions options;
   options.records_dir = fs::temp_directory_path() / "telerobot-test-stop";
+  options.motion_info_codec = wire::motion_info_codec();
   control::LockstepSystem system(robot(), options, robot().home);
   auto request = experiment("paper-high.json");
   request.velocity_m_s = 0.2;
@@ -263,6 +266,7 @@ TEST(Lockstep, StopDeceleratesWithinLimitsAndEndsTheMotionStopped) {
 TEST(Lockstep, EstopZeroesTheVelocityCommandInTheNextCycle) {
   control::EngineOptions options;
   options.records_dir = fs::temp_directory_path() / "telerobot-test-estop";
+  options.motion_info_codec = wire::motion_info_codec();
   control::LockstepSystem system(robot(), options, robot().home);
   const auto request = experiment("paper-high.json");
   system.step();
@@ -308,6 +312,7 @@ control::MotionInfo jog(control::LockstepSystem& system, uint64_t first_seq, int
 TEST(Lockstep, LiveIncrementsMoveTheArmAgainAfterEstopAndReset) {
   control::EngineOptions options;
   options.records_dir = fs::temp_directory_path() / "telerobot-test-live-reset";
+  options.motion_info_codec = wire::motion_info_codec();
   options.live_idle_close_s = 0.2;
   control::LockstepSystem system(robot(), options, robot().home);
   system.step();
@@ -334,6 +339,7 @@ TEST(Lockstep, LiveIncrementsMoveTheArmAgainAfterEstopAndReset) {
 TEST(Lockstep, AnIncrementAfterAnEstoppedHighLevelMotionAndResetMovesTheArm) {
   control::EngineOptions options;
   options.records_dir = fs::temp_directory_path() / "telerobot-test-high-estop-live";
+  options.motion_info_codec = wire::motion_info_codec();
   options.live_idle_close_s = 0.2;
   control::LockstepSystem system(robot(), options, robot().home);
   const auto request = experiment("paper-high.json");
@@ -361,6 +367,7 @@ TEST(Lockstep, AnIncrementAfterAnEstoppedHighLevelMotionAndResetMovesTheArm) {
 TEST(Lockstep, WatchdogHaltsClientIncrementsButNotALowLevelMotionStartedByRequest) {
   control::EngineOptions options;
   options.records_dir = fs::temp_directory_path() / "telerobot-test-watchdog";
+  options.motion_info_codec = wire::motion_info_codec();
   options.live_idle_close_s = 0.2;
   control::LockstepSystem system(robot(), options, robot().home);
   system.step();

@@ -11,9 +11,9 @@
 #include <thread>
 
 #include "telerobot/control/controller.hpp"
-#include "telerobot/control/json_io.hpp"
 #include "telerobot/control/lockstep.hpp"
 #include "telerobot/rt/rt_thread.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 namespace {
 std::atomic<uint64_t> g_loop_allocations{0};
@@ -66,8 +66,9 @@ TEST(LoopNoAllocation, LockstepCyclesAllocateNothingDuringAMotion) {
   const auto robot = arm::RobotConfig::load(TELEROBOT_SOURCE_DIR "/config/robot.json");
   control::EngineOptions options;
   options.records_dir = std::filesystem::temp_directory_path() / "telerobot-noalloc-lockstep";
+  options.motion_info_codec = wire::motion_info_codec();
   control::LockstepSystem system(robot, options, robot.home);
-  const auto request = control::motion_request_from_json(control::json::parse(kPaperHigh), robot);
+  const auto request = wire::motion_request_from_json(wire::json::parse(kPaperHigh), robot);
   system.step();
   system.engine().start_motion(request, system.engine().plan(request, system.engine().hold_position()));
   // Confirm the counter works before trusting a zero.
@@ -95,13 +96,14 @@ TEST(LoopNoAllocation, PeriodicThreadAllocatesNothingWhileAMotionRuns) {
   control::ControllerOptions options;
   options.robot = arm::RobotConfig::load(TELEROBOT_SOURCE_DIR "/config/robot.json");
   options.data_dir = std::filesystem::temp_directory_path() / "telerobot-noalloc-wall";
+  options.motion_info_codec = wire::motion_info_codec();
   control::Controller controller(options);
   std::atomic<uint64_t> samples{0};
   controller.set_telemetry_sink(
       [&](std::span<const control::TelemetrySample> batch) { samples += batch.size(); });
   g_loop_allocations = 0;
   controller.start();
-  controller.start_motion(control::motion_request_from_json(control::json::parse(kPaperHigh), options.robot));
+  controller.start_motion(wire::motion_request_from_json(wire::json::parse(kPaperHigh), options.robot));
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   controller.estop();
   std::this_thread::sleep_for(std::chrono::milliseconds(50));

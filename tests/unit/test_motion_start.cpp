@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "telerobot/control/json_io.hpp"
 #include "telerobot/control/lockstep.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 using namespace telerobot;
 namespace fs = std::filesystem;
@@ -44,6 +44,7 @@ class MotionStart : public ::testing::TestWithParam<std::tuple<planner::Policy, 
  protected:
   void SetUp() override {
     options_.records_dir = fs::temp_directory_path() / ("telerobot-test-start-" + std::to_string(::getpid()));
+    options_.motion_info_codec = wire::motion_info_codec();
     fs::remove_all(options_.records_dir);
   }
   void TearDown() override { fs::remove_all(options_.records_dir); }

@@ -8,6 +8,7 @@
 
 #include "telerobot/control/lockstep.hpp"
 #include "telerobot/error.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 using namespace telerobot;
 namespace fs = std::filesystem;
@@ -39,6 +40,7 @@ class SafetyZones : public ::testing::Test {
  protected:
   void SetUp() override {
     options_.records_dir = fs::temp_directory_path() / ("telerobot-test-zones-" + std::to_string(::getpid()));
+    options_.motion_info_codec = wire::motion_info_codec();
     fs::remove_all(options_.records_dir);
   }
   void TearDown() override { fs::remove_all(options_.records_dir); }

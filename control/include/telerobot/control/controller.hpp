@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "telerobot/control/controller_api.hpp"
+#include "telerobot/control/motion_history.hpp"
 
 namespace telerobot::control {
 
@@ -17,6 +18,7 @@ struct ControllerOptions {
   planner::RequestBounds bounds;                 // what one request may ask
   double approach_speed_m_s = 1e9;               // approach at min(this, the motion's velocity)
   bool watchdog_stops_high_level = false;        // halt_live() also stops a running high-level motion
+  MotionInfoCodec motion_info_codec;             // summaries' file form; none: not persisted
   int rt_priority = 80;                          // SCHED_FIFO priority; 0 asks for a normal thread
   int rt_cpu = -1;                               // CPU to pin the loop to, -1 for none
   bool rt_require = false;                       // refuse to start without SCHED_FIFO and mlockall

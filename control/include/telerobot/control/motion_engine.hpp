@@ -38,6 +38,7 @@ struct EngineOptions {
   double live_idle_close_s = 2.0;        // a live session ends after this long at rest
   double settle_tolerance_m = 5e-5;      // motion complete once within this of its end
   double settle_timeout_s = 0.5;
+  MotionInfoCodec motion_info_codec;  // summaries' file form; none: not persisted (motion_history.hpp)
 };
 
 struct PumpOutput {

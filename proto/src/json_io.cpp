@@ -1,4 +1,4 @@
-#include "telerobot/control/json_io.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 #include <cmath>
 #include <set>
@@ -6,7 +6,11 @@
 
 #include "telerobot/error.hpp"
 
-namespace telerobot::control {
+namespace telerobot::wire {
+
+// The value types are the motion core's; this file only gives them a JSON form.
+using namespace telerobot::control;
+
 namespace {
 
 [[noreturn]] void invalid(const std::string& message) {
@@ -76,40 +80,6 @@ json percentiles(const Percentiles& p) {
 }
 
 }  // namespace
-
-const char* to_string(ControllerState state) noexcept {
-  switch (state) {
-    case ControllerState::idle:
-      return "idle";
-    case ControllerState::running:
-      return "running";
-    case ControllerState::holding:
-      return "holding";
-    case ControllerState::stopping:
-      return "stopping";
-    case ControllerState::estop:
-      return "estop";
-    case ControllerState::fault:
-      return "fault";
-  }
-  return "idle";
-}
-
-const char* to_string(MotionStatus status) noexcept {
-  switch (status) {
-    case MotionStatus::queued:
-      return "queued";
-    case MotionStatus::running:
-      return "running";
-    case MotionStatus::done:
-      return "done";
-    case MotionStatus::stopped:
-      return "stopped";
-    case MotionStatus::failed:
-      return "failed";
-  }
-  return "failed";
-}
 
 planner::MotionRequest motion_request_from_json(const json& body, const arm::RobotConfig& robot,
                                                 const planner::RequestBounds& bounds) {
@@ -439,4 +409,16 @@ json to_json(const LoopMetrics& m) {
           {"compute_us", percentiles(m.compute_us)}};
 }
 
-}  // namespace telerobot::control
+control::MotionInfoCodec motion_info_codec() noexcept {
+  constexpr auto encode = [](const MotionInfo& info) { return to_json(info).dump(); };
+  constexpr auto decode = [](const std::string& text) -> std::optional<MotionInfo> {
+    try {
+      return motion_info_from_json(json::parse(text));
+    } catch (const std::exception&) {  // not JSON, or not a summary
+      return std::nullopt;
+    }
+  };
+  return {+encode, +decode};
+}
+
+}  // namespace telerobot::wire
