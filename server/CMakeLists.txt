@@ -28,6 +28,7 @@ add_library(telerobot_server STATIC
   src/api.cpp
   src/api_commands.cpp
   src/api_stream.cpp
+  src/api_routes.cpp
   src/worker.cpp
   src/connection_registry.cpp
   src/static_files.cpp

@@ -24,23 +24,6 @@ std::string_view strip_query(std::string_view target) {
   return q == std::string_view::npos ? target : target.substr(0, q);
 }
 
-// A small fixed set of labels for the latency histogram: never the raw path, so that a
-// stranger's made-up URLs cannot grow the metrics.
-const char* route_class(std::string_view path) {
-  if (path == "/api/v1/health") return "health";
-  if (path == "/api/v1/login" || path == "/api/v1/logout" || path == "/api/v1/session") return "session";
-  if (path == "/api/v1/robot" || path == "/api/v1/state") return "state";
-  if (path == "/api/v1/lock") return "lock";
-  if (path == "/api/v1/plans") return "plans";
-  if (path == "/api/v1/motions") return "motions";
-  if (path.starts_with("/api/v1/motions/")) return path.ends_with("/record.csv") ? "record" : "motion";
-  if (path == "/api/v1/increments" || path == "/api/v1/heartbeat") return "increments";
-  if (path == "/api/v1/stop" || path == "/api/v1/reset" || path == "/api/v1/estop") return "stop";
-  if (path == "/metrics") return "metrics";
-  if (path.starts_with("/api/")) return "other";
-  return "static";
-}
-
 const char* kCsp =
     "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
     "connect-src 'self'; worker-src 'self' blob:; object-src 'none'; base-uri 'none'; form-action 'self'; "
@@ -50,9 +33,6 @@ const char* kFleetCsp =
     "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
     "connect-src 'self' wss:; worker-src 'self' blob:; object-src 'none'; base-uri 'none'; "
     "form-action 'self'; frame-ancestors 'none'";
-
-constexpr const char* kCommandRoutes[] = {"/api/v1/plans", "/api/v1/increments", "/api/v1/heartbeat",
-                                          "/api/v1/stop",  "/api/v1/reset",      "/api/v1/estop"};
 
 bool is_safe_method(const std::string& m) {
   return m == "GET" || m == "HEAD";
@@ -212,10 +192,11 @@ void Api::handle(const ApiRequest& request, Reply reply,
     call->reply = std::move(reply);
     call->started = std::chrono::steady_clock::now();
     const std::string_view path = strip_query(call->req.target);
-    call->route_class = route_class(path);
+    const RouteMatch match = match_route(call->req.method, path);
+    call->route_class = match.label;
     call->cred = identify(call->req);
     if (call->cred.who && authenticated) authenticated();
-    if (auto r = route(call, path)) finish(*call, std::move(*r));
+    if (auto r = route(call, path, match)) finish(*call, std::move(*r));
     return;
   } catch (const HttpError& e) {
     if (call) return finish(*call, error_response(e.status, e.code, e.message));
@@ -266,18 +247,12 @@ void Api::reply_when_taken(const CallPtr& call, std::function<ApiResponse()> ans
   });
 }
 
-std::optional<ApiResponse> Api::route(const CallPtr& call, std::string_view path) {
-  const ApiRequest& req = call->req;
-  if (path.starts_with("/api/")) return route_api(call, path);
-  if (path == "/metrics") {
-    if (req.method != "GET") method_not_allowed("GET");
-    authenticate(*call, false);
-    ApiResponse r;
-    r.content_type = "text/plain; version=0.0.4; charset=utf-8";
-    r.body = metrics_.render(controller_.metrics());
-    return r;
-  }
-  return static_file(req, path);
+Api::Answer Api::get_metrics(const CallPtr& call, std::string_view) {
+  authenticate(*call, false);
+  ApiResponse r;
+  r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+  r.body = metrics_.render(controller_.metrics());
+  return r;
 }
 
 ApiResponse Api::static_file(const ApiRequest& req, std::string_view path) {
@@ -293,65 +268,50 @@ ApiResponse Api::static_file(const ApiRequest& req, std::string_view path) {
   return r;
 }
 
-std::optional<ApiResponse> Api::route_api(const CallPtr& call, std::string_view path) {
-  const ApiRequest& req = call->req;
-  const std::string& m = req.method;
-  if (path == "/api/v1/health") {
-    if (m != "GET") method_not_allowed("GET");
-    return json_response(200, {{"status", "ok"}});
-  }
-  if (path == "/api/v1/login") {
-    if (m != "POST") method_not_allowed("POST");
-    return login(*call);
-  }
-  if (path == "/api/v1/logout") {
-    if (m != "POST") method_not_allowed("POST");
-    return logout(*call);
-  }
-  if (path == "/api/v1/session") {
-    if (m != "GET") method_not_allowed("GET");
-    const Principal who = authenticate(*call, false);
-    return json_response(200, {{"identity", who.identity}, {"role", to_string(who.role)}});
-  }
-  if (path == "/api/v1/robot") {
-    if (m != "GET") method_not_allowed("GET");
-    authenticate(*call, false);
-    json j = wire::robot_to_json(controller_.robot());
-    j["request_bounds"] = wire::to_json(controller_.bounds());
-    return json_response(200, j);
-  }
-  if (path == "/api/v1/state") {
-    if (m != "GET") method_not_allowed("GET");
-    authenticate(*call, false);
-    return json_response(200, state_json());
-  }
-  if (path == "/api/v1/lock") {
-    if (m != "POST" && m != "DELETE") method_not_allowed("POST, DELETE");
-    const Principal who = authenticate(*call, true);
-    command_gate(who, false);
-    if (m == "DELETE") {
-      lock_.release(who.identity);
-      return json_response(200, lock_json());
-    }
-    const json body = body_json(req, true);
-    std::optional<double> lease;
-    if (auto it = body.find("lease_s"); it != body.end()) {
-      if (!it->is_number())
-        throw Error(ErrorKind::invalid, "invalid_field", "lease_s must be a number of seconds");
-      lease = it->get<double>();
-    }
-    lock_.acquire(who.identity, lease);
-    return json_response(200, lock_json());
-  }
-  if (path == "/api/v1/motions" || path.starts_with("/api/v1/motions/"))
-    return motions_route(call, path.substr(std::string_view("/api/v1/motions").size()));
-  for (const char* command : kCommandRoutes)
-    if (path == command) return commands_route(call, path);
-  throw Error(ErrorKind::not_found, "not_found", "no such route: " + printable(path, 80));
+Api::Answer Api::get_health(const CallPtr&, std::string_view) {
+  return json_response(200, {{"status", "ok"}});
 }
 
-ApiResponse Api::login(const Call& call) {
-  const ApiRequest& req = call.req;
+Api::Answer Api::get_session(const CallPtr& call, std::string_view) {
+  const Principal who = authenticate(*call, false);
+  return json_response(200, {{"identity", who.identity}, {"role", to_string(who.role)}});
+}
+
+Api::Answer Api::get_robot(const CallPtr& call, std::string_view) {
+  authenticate(*call, false);
+  json j = wire::robot_to_json(controller_.robot());
+  j["request_bounds"] = wire::to_json(controller_.bounds());
+  return json_response(200, j);
+}
+
+Api::Answer Api::get_state(const CallPtr& call, std::string_view) {
+  authenticate(*call, false);
+  return json_response(200, state_json());
+}
+
+Api::Answer Api::post_lock(const CallPtr& call, std::string_view) {
+  const Principal who = authenticate(*call, true);
+  command_gate(who, false);
+  const json body = body_json(call->req, true);
+  std::optional<double> lease;
+  if (auto it = body.find("lease_s"); it != body.end()) {
+    if (!it->is_number())
+      throw Error(ErrorKind::invalid, "invalid_field", "lease_s must be a number of seconds");
+    lease = it->get<double>();
+  }
+  lock_.acquire(who.identity, lease);
+  return json_response(200, lock_json());
+}
+
+Api::Answer Api::delete_lock(const CallPtr& call, std::string_view) {
+  const Principal who = authenticate(*call, true);
+  command_gate(who, false);
+  lock_.release(who.identity);
+  return json_response(200, lock_json());
+}
+
+Api::Answer Api::post_login(const CallPtr& call, std::string_view) {
+  const ApiRequest& req = call->req;
   const json body = body_json(req, false);
   auto it = body.find("token");
   if (it == body.end() || !it->is_string())
@@ -376,10 +336,10 @@ ApiResponse Api::login(const Call& call) {
   return r;
 }
 
-ApiResponse Api::logout(const Call& call) {
+Api::Answer Api::post_logout(const CallPtr& call, std::string_view) {
   // A logout is a write too: a foreign page must not end the operator's session.
-  if (call.cred.who && call.cred.who->via_cookie) authenticate(call, false);
-  if (auto key = auth_.drop_session_from_cookie_header(call.req.cookie)) hub_.close_session(*key);
+  if (call->cred.who && call->cred.who->via_cookie) authenticate(*call, false);
+  if (auto key = auth_.drop_session_from_cookie_header(call->req.cookie)) hub_.close_session(*key);
   auto r = json_response(200, {{"status", "ok"}});
   r.headers.emplace_back("Set-Cookie", std::string(Auth::kCookieName) +
                                            "=; Path=/; Max-Age=0; HttpOnly; Secure; SameSite=Strict");

@@ -11,6 +11,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -86,18 +87,54 @@ class Api {
     bool blocked = false;    // ...from an address that had too many of those already
   };
 
-  // nullopt: the route replies later through `call`.
-  std::optional<ApiResponse> route(const CallPtr& call, std::string_view path);
-  std::optional<ApiResponse> route_api(const CallPtr& call, std::string_view path);
-  std::optional<ApiResponse> commands_route(const CallPtr& call, std::string_view path);
-  std::optional<ApiResponse> motions_route(const CallPtr& call, std::string_view rest);
+  // The routing table (api_routes.cpp): one row per (method, path) with its handler and
+  // its metric label. A handler's answer, or nullopt when it replies later through `call`;
+  // `id` is the path's {id} segment (empty for a path without one).
+  using Answer = std::optional<ApiResponse>;
+  using Handler = Answer (Api::*)(const CallPtr& call, std::string_view id);
+  struct Route;
+  struct RouteMatch;  // api_call.hpp
+  static std::span<const Route> routes();
+  static RouteMatch match_route(std::string_view method, std::string_view path);
+  Answer route(const CallPtr& call, std::string_view path, const RouteMatch& match);
+
+  // The handlers, named after their row's method and path.
+  Answer get_health(const CallPtr& call, std::string_view id);
+  Answer post_login(const CallPtr& call, std::string_view id);
+  Answer post_logout(const CallPtr& call, std::string_view id);
+  Answer get_session(const CallPtr& call, std::string_view id);
+  Answer get_robot(const CallPtr& call, std::string_view id);
+  Answer get_state(const CallPtr& call, std::string_view id);
+  Answer post_lock(const CallPtr& call, std::string_view id);
+  Answer delete_lock(const CallPtr& call, std::string_view id);
+  Answer get_motions(const CallPtr& call, std::string_view id);
+  Answer post_motion(const CallPtr& call, std::string_view id);
+  Answer get_motion(const CallPtr& call, std::string_view id);
+  Answer get_record(const CallPtr& call, std::string_view id);
+  Answer post_plan(const CallPtr& call, std::string_view id);
+  Answer post_increment(const CallPtr& call, std::string_view id);
+  Answer post_heartbeat(const CallPtr& call, std::string_view id);
+  Answer post_stop(const CallPtr& call, std::string_view id);
+  Answer post_reset(const CallPtr& call, std::string_view id);
+  Answer post_estop(const CallPtr& call, std::string_view id);
+  Answer get_metrics(const CallPtr& call, std::string_view id);
+
+  // The stream's table (api_stream.cpp): message type → handler, which returns the reply.
+  struct StreamMessage;
+  struct StreamRoute;
+  using StreamHandler = std::string (Api::*)(const StreamMessage& message);
+  static std::span<const StreamRoute> stream_routes();
+  std::string stream_subscribe(const StreamMessage& message);
+  std::string stream_increment(const StreamMessage& message);
+  std::string stream_heartbeat(const StreamMessage& message);
+  std::string stream_estop(const StreamMessage& message);
+
+  control::MotionInfo existing_motion(const Call& call, std::string_view id) const;
   ApiResponse record_csv(const std::string& id, const control::MotionInfo& info);
   Credentials identify(const ApiRequest& req);
   Principal authenticate(const Call& call, bool want_operator) const;
   void command_gate(const Principal& who, bool needs_lock);
   nlohmann::json body_json(const ApiRequest& req, bool allow_empty) const;
-  ApiResponse login(const Call& call);
-  ApiResponse logout(const Call& call);
   ApiResponse static_file(const ApiRequest& req, std::string_view path);
   bool origin_allowed(const std::string& origin) const;
   // Runs `job` on the worker; its answer (or its error) completes `call`.

@@ -15,13 +15,6 @@ using nlohmann::json;
 
 namespace {
 
-bool valid_motion_id(std::string_view id) {
-  if (id.empty() || id.size() > 64) return false;
-  for (char c : id)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) return false;
-  return true;
-}
-
 // Bytes of `file` up to and including its last newline: the complete rows of a record that
 // is still being written. Reads at most the last 64 KiB.
 uint64_t complete_rows_bytes(const std::filesystem::path& file) {
@@ -39,44 +32,43 @@ uint64_t complete_rows_bytes(const std::filesystem::path& file) {
 
 }  // namespace
 
-std::optional<ApiResponse> Api::motions_route(const CallPtr& call, std::string_view rest) {
-  const ApiRequest& req = call->req;
-  const std::string& m = req.method;
-  if (rest.empty()) {
-    if (m == "GET") {
-      authenticate(*call, false);
-      json list = json::array();
-      for (const auto& info : controller_.motions()) list.push_back(wire::to_json(info));
-      return json_response(200, {{"motions", list}});
-    }
-    if (m != "POST") method_not_allowed("GET, POST");
-    const Principal who = authenticate(*call, true);
-    command_gate(who, false);
-    auto request =
-        wire::motion_request_from_json(body_json(req, false), controller_.robot(), controller_.bounds());
-    lock_.require(who.identity);  // early, for a quick answer; checked again at the start
-    offload(call, [this, who, request = std::move(request)] {
-      // Planning takes a while: the lock may have moved meanwhile. The gate checks it again
-      // under the controller's lock, atomically with the start.
-      const auto info = controller_.start_motion(request, [&] { lock_.require(who.identity); });
-      auto r = json_response(201, wire::to_json(info));
-      r.headers.emplace_back("Location", "/api/v1/motions/" + info.id);
-      return r;
-    });
-    return std::nullopt;
-  }
-  rest.remove_prefix(1);  // '/'
-  const auto slash = rest.find('/');
-  const std::string id(rest.substr(0, slash));
-  const std::string_view tail = slash == std::string_view::npos ? std::string_view() : rest.substr(slash);
-  if (!valid_motion_id(id) || (!tail.empty() && tail != "/record.csv"))
-    throw Error(ErrorKind::not_found, "not_found", "no such route");
-  if (m != "GET") method_not_allowed("GET");
+Api::Answer Api::get_motions(const CallPtr& call, std::string_view) {
   authenticate(*call, false);
-  const auto info = controller_.motion(id);
-  if (!info) throw Error(ErrorKind::not_found, "motion_not_found", "no motion with id " + id);
-  if (tail.empty()) return json_response(200, wire::to_json(*info));
-  return record_csv(id, *info);
+  json list = json::array();
+  for (const auto& info : controller_.motions()) list.push_back(wire::to_json(info));
+  return json_response(200, {{"motions", list}});
+}
+
+Api::Answer Api::post_motion(const CallPtr& call, std::string_view) {
+  const Principal who = authenticate(*call, true);
+  command_gate(who, false);
+  auto request =
+      wire::motion_request_from_json(body_json(call->req, false), controller_.robot(), controller_.bounds());
+  lock_.require(who.identity);  // early, for a quick answer; checked again at the start
+  offload(call, [this, who, request = std::move(request)] {
+    // Planning takes a while: the lock may have moved meanwhile. The gate checks it again
+    // under the controller's lock, atomically with the start.
+    const auto info = controller_.start_motion(request, [&] { lock_.require(who.identity); });
+    auto r = json_response(201, wire::to_json(info));
+    r.headers.emplace_back("Location", "/api/v1/motions/" + info.id);
+    return r;
+  });
+  return std::nullopt;
+}
+
+control::MotionInfo Api::existing_motion(const Call& call, std::string_view id) const {
+  authenticate(call, false);
+  auto info = controller_.motion(std::string(id));
+  if (!info) throw Error(ErrorKind::not_found, "motion_not_found", "no motion with id " + std::string(id));
+  return std::move(*info);
+}
+
+Api::Answer Api::get_motion(const CallPtr& call, std::string_view id) {
+  return json_response(200, wire::to_json(existing_motion(*call, id)));
+}
+
+Api::Answer Api::get_record(const CallPtr& call, std::string_view id) {
+  return record_csv(std::string(id), existing_motion(*call, id));
 }
 
 ApiResponse Api::record_csv(const std::string& id, const control::MotionInfo& info) {
@@ -99,56 +91,62 @@ ApiResponse Api::record_csv(const std::string& id, const control::MotionInfo& in
   return r;
 }
 
-std::optional<ApiResponse> Api::commands_route(const CallPtr& call, std::string_view path) {
-  const ApiRequest& req = call->req;
-  if (req.method != "POST") method_not_allowed("POST");
-  if (path == "/api/v1/estop") {
-    // Anyone who may operate may always stop the robot: no lock, no rate limit, body
-    // ignored. The loop's estop line goes up before anything else is done.
-    const Principal who = authenticate(*call, true);
-    controller_.estop();
-    const uint64_t cycle = controller_.loop_cycle();
-    spdlog::warn("estop by {}", who.identity);
-    // Answer with the state that shows it, once the loop has taken it (next cycle).
-    reply_when_taken(call, [this, cycle] {
-      json j = state_json();
-      j["requested_at_cycle"] = cycle;
-      return json_response(200, j);
-    });
-    return std::nullopt;
-  }
+Api::Answer Api::post_estop(const CallPtr& call, std::string_view) {
+  // Anyone who may operate may always stop the robot: no lock, no rate limit, body
+  // ignored. The loop's estop line goes up before anything else is done.
   const Principal who = authenticate(*call, true);
-  if (path == "/api/v1/plans") {
-    command_gate(who, false);
-    auto request =
-        wire::motion_request_from_json(body_json(req, false), controller_.robot(), controller_.bounds());
-    offload(call, [this, request = std::move(request)] {
-      return json_response(200, wire::to_json(controller_.plan(request)));
-    });
-    return std::nullopt;
-  }
-  if (path == "/api/v1/increments") {
-    if (!increments_.allow(who.identity))
-      throw HttpError{429, "rate_limited", "too many increments per second"};
-    const auto inc = wire::increment_from_json(body_json(req, false), controller_.bounds());
-    const auto ack = controller_.submit_increment(inc, [&] {
-      lock_.require(who.identity);
-      watchdog_.note_activity(0);
-    });
-    return json_response(202, {{"seq", ack.seq}, {"queued", ack.queued}});
-  }
-  if (path == "/api/v1/heartbeat") {
+  controller_.estop();
+  const uint64_t cycle = controller_.loop_cycle();
+  spdlog::warn("estop by {}", who.identity);
+  // Answer with the state that shows it, once the loop has taken it (next cycle).
+  reply_when_taken(call, [this, cycle] {
+    json j = state_json();
+    j["requested_at_cycle"] = cycle;
+    return json_response(200, j);
+  });
+  return std::nullopt;
+}
+
+Api::Answer Api::post_plan(const CallPtr& call, std::string_view) {
+  const Principal who = authenticate(*call, true);
+  command_gate(who, false);
+  auto request =
+      wire::motion_request_from_json(body_json(call->req, false), controller_.robot(), controller_.bounds());
+  offload(call, [this, request = std::move(request)] {
+    return json_response(200, wire::to_json(controller_.plan(request)));
+  });
+  return std::nullopt;
+}
+
+Api::Answer Api::post_increment(const CallPtr& call, std::string_view) {
+  const Principal who = authenticate(*call, true);
+  if (!increments_.allow(who.identity))
+    throw HttpError{429, "rate_limited", "too many increments per second"};
+  const auto inc = wire::increment_from_json(body_json(call->req, false), controller_.bounds());
+  const auto ack = controller_.submit_increment(inc, [&] {
     lock_.require(who.identity);
     watchdog_.note_activity(0);
-    return json_response(200, {{"status", "ok"}});
-  }
-  // stop, reset
-  command_gate(who, true);
-  body_json(req, true);
-  if (path == "/api/v1/stop") {
-    controller_.stop();
-    return json_response(200, state_json());
-  }
+  });
+  return json_response(202, {{"seq", ack.seq}, {"queued", ack.queued}});
+}
+
+Api::Answer Api::post_heartbeat(const CallPtr& call, std::string_view) {
+  const Principal who = authenticate(*call, true);
+  lock_.require(who.identity);
+  watchdog_.note_activity(0);
+  return json_response(200, {{"status", "ok"}});
+}
+
+Api::Answer Api::post_stop(const CallPtr& call, std::string_view) {
+  command_gate(authenticate(*call, true), true);
+  body_json(call->req, true);
+  controller_.stop();
+  return json_response(200, state_json());
+}
+
+Api::Answer Api::post_reset(const CallPtr& call, std::string_view) {
+  command_gate(authenticate(*call, true), true);
+  body_json(call->req, true);
   controller_.reset();
   // The loop leaves estop at its next cycle; answer with the state that shows it.
   reply_when_taken(call, [this] { return json_response(200, state_json()); });
