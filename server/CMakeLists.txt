@@ -28,6 +28,7 @@ add_library(telerobot_server STATIC
   src/api.cpp
   src/api_commands.cpp
   src/api_stream.cpp
+  src/api_routes.cpp
   src/worker.cpp
   src/connection_registry.cpp
   src/static_files.cpp
@@ -46,7 +47,7 @@ telerobot_warnings(telerobot_server)
 target_include_directories(telerobot_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(telerobot_server PUBLIC ${TELEROBOT_NET_DEFINES})
 target_link_libraries(telerobot_server
-  PUBLIC telerobot::control Boost::headers OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog Threads::Threads)
+  PUBLIC telerobot::control telerobot::wire Boost::headers OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog Threads::Threads)
 target_link_libraries(telerobot_server PRIVATE PkgConfig::SYSTEMD PkgConfig::MOSQUITTO)
 
 add_executable(telerobotd src/main.cpp)

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "metrics.hpp"
-#include "telerobot/control/json_io.hpp"
+#include "telerobot/wire/json_io.hpp"
 
 namespace telerobot::server {
 
@@ -95,7 +95,7 @@ void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
       if (cycle % d != 0) continue;
       const uint64_t window = cycle / flush_cycles;
       if (rc.has_pending && window != rc.window) flush(d, rc);
-      if (text[i].empty()) text[i] = control::to_json(batch[i]).dump();
+      if (text[i].empty()) text[i] = wire::to_json(batch[i]).dump();
       if (rc.has_pending) rc.pending += ',';
       rc.pending += text[i];
       rc.has_pending = true;
