@@ -115,7 +115,12 @@ node -e '
   o.cpu_us_per_message_above_idle = o.delivered ?
     Math.round(((o.server_cpu_s * 1e6 - idleUs * o.window_s) / o.delivered) * 100) / 100 : null;
   o.deadline_misses = { idle: Number(idleMisses), observers: o.deadline_misses };
-  const ratio = (x) => (x && o.cpu_us_per_message ? Math.round((x.cpu_us_per_message / o.cpu_us_per_message) * 100) / 100 : null);
+  // ratio_*: the peer against the whole CPU of telerobotd, its idle loop and simulated arm
+  // included (the peer has none); ratio_*_above_idle: against what the observers add to it.
+  const ratio = (x, ours = o.cpu_us_per_message) =>
+    (x && ours ? Math.round((x.cpu_us_per_message / ours) * 100) / 100 : null);
+  const above = o.cpu_us_per_message_above_idle;
   console.log(JSON.stringify({ observers: Number(n), seconds: Number(seconds), cpus: Number(cpus),
-    telerobotd: o, peer_shared: p, peer_per_client: q, ratio_shared: ratio(p), ratio_per_client: ratio(q) }));
+    telerobotd: o, peer_shared: p, peer_per_client: q, ratio_shared: ratio(p), ratio_per_client: ratio(q),
+    ratio_shared_above_idle: ratio(p, above), ratio_per_client_above_idle: ratio(q, above) }));
 ' "$n" "$seconds" "$(nproc)" "$idle_pct" "$idle_misses" "$(cat "$tmp/ours.json")" "$peer_shared" "$peer_per_client"
