@@ -1,5 +1,7 @@
 #include "telerobot/wire/json_io.hpp"
 
+#include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -385,6 +387,51 @@ json to_json(const TelemetrySample& s) {
           {"x", vec(s.x)},
           {"x_ref", vec(s.x_ref)},
           {"controller", to_string(s.controller)}};
+}
+
+namespace {
+void append_number(double v, std::string& out) {
+  if (!std::isfinite(v)) {
+    out += "null";
+    return;
+  }
+  char buf[32];
+  char* end = std::to_chars(buf, buf + sizeof buf, v).ptr;
+  out.append(buf, end);
+  // A number with a fraction or an exponent, as nlohmann writes a double: "2.0", "-0.0" (the
+  // sign kept), not the integers "2" and "-0".
+  if (std::find_if(buf, end, [](char c) { return c == '.' || c == 'e'; }) == end) out += ".0";
+}
+template <typename V>
+void append_triple(const V& v, std::string& out) {
+  out += '[';
+  append_number(v[0], out);
+  out += ',';
+  append_number(v[1], out);
+  out += ',';
+  append_number(v[2], out);
+  out += ']';
+}
+}  // namespace
+
+void append_json(const TelemetrySample& s, std::string& out) {
+  // The keys in to_json()'s (sorted) order.
+  out += R"({"controller":")";
+  out += to_string(s.controller);
+  out += R"(","cycle":)";
+  char buf[24];
+  out.append(buf, std::to_chars(buf, buf + sizeof buf, s.cycle).ptr);
+  out += R"(,"q":)";
+  append_triple(s.q, out);
+  out += R"(,"q_ref":)";
+  append_triple(s.q_ref, out);
+  out += R"(,"t":)";
+  append_number(s.t_s, out);
+  out += R"(,"x":)";
+  append_triple(s.x, out);
+  out += R"(,"x_ref":)";
+  append_triple(s.x_ref, out);
+  out += '}';
 }
 
 json to_json(const Event& e) {

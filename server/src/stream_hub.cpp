@@ -85,7 +85,9 @@ void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
 
   const auto flush_cycles_base =
       std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(flush_interval_s_ * control_rate_hz_)));
-  std::vector<std::string> text(batch.size());  // each sample serialized at most once
+  // Each sample serialized at most once, into one buffer: sample i is text_[spans_[i]].
+  text_.clear();
+  spans_.assign(batch.size(), {0, 0});
   for (const unsigned d : divisors) {
     RateClass& rc = classes_[d];
     // A message per flush window; the window is a whole number of the class's samples.
@@ -95,9 +97,14 @@ void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
       if (cycle % d != 0) continue;
       const uint64_t window = cycle / flush_cycles;
       if (rc.has_pending && window != rc.window) flush(d, rc);
-      if (text[i].empty()) text[i] = wire::to_json(batch[i]).dump();
+      auto& [begin, end] = spans_[i];
+      if (begin == end) {
+        begin = text_.size();
+        wire::append_json(batch[i], text_);
+        end = text_.size();
+      }
       if (rc.has_pending) rc.pending += ',';
-      rc.pending += text[i];
+      rc.pending.append(text_, begin, end - begin);
       rc.has_pending = true;
       rc.window = window;
     }

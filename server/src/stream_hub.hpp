@@ -95,6 +95,8 @@ class StreamHub {
   std::vector<Member> members_;
   std::map<unsigned, RateClass> classes_;                     // touched only on strand_
   std::vector<std::shared_ptr<StreamClient>> flush_clients_;  // flush's scratch, on strand_
+  std::string text_;  // process()'s scratch, on strand_: the batch's samples as JSON
+  std::vector<std::pair<std::size_t, std::size_t>> spans_;  // each sample's [begin, end) in text_
 };
 
 }  // namespace telerobot::server

@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <openssl/ssl.h>
+
 #include <charconv>
 #include <cstring>
 #include <nlohmann/json.hpp>
@@ -61,6 +63,10 @@ void WebsocketSession::run(beast::http::request<beast::http::string_body> reques
   // once (1009, no word to the client), so do_read reads at most one byte past the limit
   // and refuse_and_close answers a JSON error before closing with 1009.
   ws_.read_message_max(0);
+  // Asio asks OpenSSL to free a connection's record buffers whenever they are empty, so a
+  // stream that writes 100 records a second allocated and freed its 16 KB write buffer for
+  // every one of them. A stream keeps them (about 34 KB per connection, in the memory figures).
+  SSL_clear_mode(ws_.next_layer().native_handle(), SSL_MODE_RELEASE_BUFFERS);
   if (ctx_.config.stream.socket_send_buffer_bytes > 0) {
     boost::system::error_code ec;
     beast::get_lowest_layer(ws_).socket().set_option(

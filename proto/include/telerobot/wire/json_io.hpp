@@ -35,6 +35,11 @@ control::MotionInfo motion_info_from_json(const json& body);  // what to_json(Mo
 json to_json(const control::PlanResult& plan, std::size_t max_preview_points = 500);
 json to_json(const control::StateSnapshot& state);  // without "lock": the server adds it
 json to_json(const control::TelemetrySample& sample);
+// The same object as to_json(sample).dump() appended to `out`, written directly: the stream
+// hub writes every control cycle's sample once a cycle, and building the json value cost
+// several times the text. Numbers are the shortest text that reads back as the same double
+// (std::to_chars), so it parses to what to_json() gives; non-finite numbers are null.
+void append_json(const control::TelemetrySample& sample, std::string& out);
 json to_json(const control::Event& event);  // {"type":"event","event",...}
 json to_json(const control::LoopMetrics& metrics);
 
