@@ -13,6 +13,7 @@
 
 #include "telerobot/control/local_loop.hpp"
 #include "telerobot/control/motion_engine.hpp"
+#include "telerobot/control/pi_mutex.hpp"
 #include "telerobot/plant/simulated_arm.hpp"
 #include "telerobot/rt/rt_thread.hpp"
 
@@ -91,7 +92,8 @@ struct Controller::Impl {
   LocalLoop local;
   MotionEngine engine;
   rt::RtThread thread;
-  mutable std::mutex mutex;
+  // The engine's lock: the I/O threads and the SCHED_FIFO feeder both take it (pi_mutex.hpp).
+  mutable PiMutex mutex;
   std::mutex wake_mutex;  // for the pump's wake-up only
   std::condition_variable wake_cv;
   bool woken = false;
