@@ -18,6 +18,7 @@
 
 #include "telerobot/control/motion_engine.hpp"
 #include "telerobot/error.hpp"
+#include "telerobot/rt/rt_thread.hpp"
 #include "telerobot/wire/json_io.hpp"
 
 namespace fs = std::filesystem;
@@ -129,8 +130,17 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.001, 0.5));
   std::vector<std::string> only;
   app.add_option("--case", only, "run only these cases (paper, random-10, random-100, random-1000)");
+  std::string memory = "daemon";
+  app.add_option("--memory", memory,
+                 "daemon: memory as telerobotd's loop sets it (rt::lock_process_memory: malloc keeps freed "
+                 "memory, mlockall where permitted); lock-only: mlockall with glibc's malloc settings "
+                 "(telerobotd before it kept freed memory); default: glibc's settings, nothing locked")
+      ->check(CLI::IsMember({"daemon", "lock-only", "default"}));
   CLI11_PARSE(app, argc, argv);
   if (max_step < min_step) max_step = min_step;
+  std::string memory_warning;
+  if (memory != "default")
+    memory_warning = rt::lock_process_memory(memory == "daemon" ? rt::RtThreadOptions{}.keep_freed_bytes : 0);
 
   const fs::path scratch = fs::temp_directory_path() / ("telerobot-bench-plan-" + std::to_string(::getpid()));
   try {
@@ -195,7 +205,11 @@ int main(int argc, char** argv) {
            // time less the time other processes held the core.
            {"plan_cpu_us", {{"p50", percentile(cpu_us, 0.50)}, {"p99", percentile(cpu_us, 0.99)}}}});
     }
-    const wire::json out = {{"mode", mode}, {"seed", seed}, {"cases", out_cases}};
+    const wire::json out = {
+        {"mode", mode},
+        {"seed", seed},
+        {"memory", {{"setting", memory}, {"locked", memory != "default" && memory_warning.empty()}}},
+        {"cases", out_cases}};
     std::cout << out.dump(2) << std::endl;
     fs::remove_all(scratch);
     return 0;

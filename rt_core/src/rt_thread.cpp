@@ -1,14 +1,17 @@
 #include "telerobot/rt/rt_thread.hpp"
 
 #include <fcntl.h>
+#include <malloc.h>
 #include <sched.h>
 #include <sys/mman.h>
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 
 namespace telerobot::rt {
@@ -50,6 +53,18 @@ void mark_loop_thread(bool in_loop) noexcept {
   t_in_loop = in_loop;
 }
 
+std::string lock_process_memory(std::size_t keep_freed_bytes) {
+  if (keep_freed_bytes > 0) {
+    const auto clamp = [](std::size_t v) {
+      return static_cast<int>(std::min<std::size_t>(v, std::numeric_limits<int>::max()));
+    };
+    mallopt(M_TRIM_THRESHOLD, clamp(keep_freed_bytes));
+    mallopt(M_MMAP_THRESHOLD, clamp(std::min<std::size_t>(keep_freed_bytes / 2, std::size_t{32} << 20)));
+  }
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) return std::string("mlockall failed: ") + std::strerror(errno);
+  return {};
+}
+
 RtThread::RtThread(ControlLoop& loop, double period_s, RtThreadOptions options)
     : loop_(loop), period_ns_(static_cast<int64_t>(std::llround(period_s * 1e9))), options_(options) {}
 
@@ -60,9 +75,7 @@ RtThread::~RtThread() {
 void RtThread::start() {
   if (started_) return;
   std::string why;
-  if (options_.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-    why = std::string("mlockall failed: ") + std::strerror(errno);
-  }
+  if (options_.lock_memory) why = lock_process_memory(options_.keep_freed_bytes);
   if (options_.cpu_dma_latency_us >= 0 && pm_qos_fd_ < 0) {
     pm_qos_fd_ = ::open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
     const int32_t value = options_.cpu_dma_latency_us;

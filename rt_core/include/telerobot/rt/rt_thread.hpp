@@ -6,6 +6,7 @@
 #include <pthread.h>
 
 #include <atomic>
+#include <cstddef>
 #include <string>
 
 #include "telerobot/rt/control_loop.hpp"
@@ -18,6 +19,15 @@ namespace telerobot::rt {
 bool in_loop_thread() noexcept;
 void mark_loop_thread(bool in_loop) noexcept;
 
+// What the process's memory needs for the loop, called by RtThread::start() with lock_memory:
+// mlockall(MCL_CURRENT | MCL_FUTURE), and malloc told to keep up to `keep_freed_bytes` of freed
+// memory instead of handing it back to the kernel (M_TRIM_THRESHOLD; M_MMAP_THRESHOLD half of
+// it, so buffers up to that size come from the heap). With memory locked, every page handed
+// back is faulted in again, zeroed and locked, when the next plan needs it: that was 45% of
+// planning the paper's path. Empty when it took effect; otherwise why not (malloc's settings
+// apply either way). 0 leaves malloc as it is.
+std::string lock_process_memory(std::size_t keep_freed_bytes);
+
 struct RtThreadOptions {
   int priority = 80;  // SCHED_FIFO priority, 0 for a normal thread
   int cpu = -1;       // pin to this CPU, -1 for none
@@ -26,6 +36,7 @@ struct RtThreadOptions {
   // Ask the kernel (PM QoS, /dev/cpu_dma_latency) to keep the CPUs out of deep idle states
   // while the loop runs: waking from them costs tens of microseconds. -1 leaves it alone.
   int cpu_dma_latency_us = 0;
+  std::size_t keep_freed_bytes = std::size_t{64} << 20;  // with lock_memory: see lock_process_memory()
 };
 
 class RtThread {
