@@ -8,7 +8,7 @@
 
 namespace telerobot::control {
 
-void MotionEngine::accept_increment(Active& motion, const Increment& increment, int64_t arrival_ns) {
+bool MotionEngine::accept_increment(Active& motion, const Increment& increment, int64_t arrival_ns) {
   LiveSession& live = *motion.live;
   // The arm waits for this one: its first sample is the time from the wire to the loop.
   const bool awaited = live.planner().at_rest() && !motion.feeder.holding_tail() &&
@@ -21,6 +21,7 @@ void MotionEngine::accept_increment(Active& motion, const Increment& increment, 
   }
   // More to do: a motion at rest at its end is settling again.
   if (motion.phase == MotionPhase::settled) motion.phase = MotionPhase::settling;
+  return awaited;
 }
 
 IncrementAck MotionEngine::submit_increment(const Increment& increment, int64_t arrival_ns) {
@@ -52,7 +53,19 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment, int64_t 
     motion.live.emplace(kinematics_, robot_.safety, limits_, robot_.control_period_s, hold_position());
     motion.waypoints.push_back(here);
   }
-  accept_increment(*active_, increment, arrival_ns);
+  Active& motion = *active_;
+  if (accept_increment(motion, increment, arrival_ns) && motion.feeder.precomputed_pushed()) {
+    // The arm waits for it: its first samples go into the loop's input now, as feed() does
+    // (samples, then the start command that announces them), under the same lock the
+    // feeder's rounds take, rather than at the feeder's next round: one wake-up of the feeder
+    // less between the wire and the loop. Done-at indices and events follow at that round.
+    const std::size_t fresh =
+        motion.feeder.push_live(motion.live->planner(), static_cast<std::size_t>(motion.last_index + 1),
+                                options_.live_horizon_cycles);
+    if (fresh > 0)
+      push_command({rt::CommandType::start, motion.feeder.tag(), static_cast<uint32_t>(fresh),
+                    robot_.control_period_s});
+  }
   return {increment.seq, active_->live->outstanding()};
 }
 

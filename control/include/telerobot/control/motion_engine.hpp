@@ -102,7 +102,8 @@ class MotionEngine {
   void track(Active& motion, const rt::Measurement& m, const Vec3& x_ref, const Vec3& x, PumpOutput& out);
   void close_motion(MotionStatus status, const std::string& message, PumpOutput& out);
   void increment_done(Active& motion, uint64_t seq, PumpOutput& out);
-  void accept_increment(Active& motion, const Increment& increment, int64_t arrival_ns = 0);
+  // True when the arm was at rest waiting for it.
+  bool accept_increment(Active& motion, const Increment& increment, int64_t arrival_ns = 0);
   ControllerState controller_state(const rt::Measurement& m) const noexcept;
   void push_command(const rt::Command& command);
   void note_estop();
