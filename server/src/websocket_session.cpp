@@ -65,7 +65,7 @@ void WebsocketSession::run(beast::http::request<beast::http::string_body> reques
   ws_.read_message_max(0);
   // Asio asks OpenSSL to free a connection's record buffers whenever they are empty, so a
   // stream that writes 100 records a second allocated and freed its 16 KB write buffer for
-  // every one of them. A stream keeps them (about 34 KB per connection, in the memory figures).
+  // every one of them. A stream keeps them: 15-30 KB more per connection (scripts/bench-memory.sh).
   SSL_clear_mode(ws_.next_layer().native_handle(), SSL_MODE_RELEASE_BUFFERS);
   if (ctx_.config.stream.socket_send_buffer_bytes > 0) {
     boost::system::error_code ec;

@@ -23,9 +23,10 @@ void mark_loop_thread(bool in_loop) noexcept;
 // mlockall(MCL_CURRENT | MCL_FUTURE), and malloc told to keep up to `keep_freed_bytes` of freed
 // memory instead of handing it back to the kernel (M_TRIM_THRESHOLD; M_MMAP_THRESHOLD half of
 // it, so buffers up to that size come from the heap). With memory locked, every page handed
-// back is faulted in again, zeroed and locked, when the next plan needs it: that was 45% of
-// planning the paper's path. Empty when it took effect; otherwise why not (malloc's settings
-// apply either way). 0 leaves malloc as it is.
+// back is faulted in again, zeroed and locked, when the next plan needs it: that was about a
+// third of planning the paper's path (telerobot-bench-plan --memory lock-only against daemon).
+// Empty when it took effect; otherwise why not (malloc's settings apply either way). 0 leaves
+// malloc as it is.
 std::string lock_process_memory(std::size_t keep_freed_bytes);
 
 struct RtThreadOptions {
