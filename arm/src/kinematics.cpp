@@ -22,15 +22,18 @@ struct Solve {
   double elbow_sin = 0.0;
   std::size_t joint = 0;  // offending joint when status == joint_limit
   double excess_rad = 0.0;
+  PoseTrig trig;
 };
 
 Solve solve(const RobotConfig& config, const Vec3& x) noexcept {
   Solve s;
   const double l2 = config.upper_arm_m;
   const double l3 = config.forearm_m;
-  const double r = std::hypot(x.x(), x.y());
+  // sqrt of the sum of squares, not std::hypot: these are lengths of a metre or so, which
+  // cannot overflow, and hypot's care for that was an eighth of planning the paper's path.
+  const double r = std::sqrt(x.x() * x.x() + x.y() * x.y());
   const double z = x.z() - config.shoulder_height_m;
-  const double d = std::hypot(r, z);
+  const double d = std::sqrt(r * r + z * z);
   s.shoulder_distance_m = d;
   s.axis_distance_m = r;
   if (d > l2 + l3 + kReachToleranceM || d < std::abs(l2 - l3) - kReachToleranceM) {
@@ -43,6 +46,20 @@ Solve solve(const RobotConfig& config, const Vec3& x) noexcept {
   s.q[0] = std::atan2(x.y(), x.x());
   s.q[1] = std::atan2(z, r) - std::atan2(l3 * s3, l2 + l3 * c3);
   s.q[2] = std::atan2(s3, c3);
+  // The same angles' sines and cosines from the triangle: q1 from the wrist point's
+  // direction, q2 = alpha - beta with alpha the wrist point's elevation and beta the
+  // shoulder-to-wrist line's angle to the upper arm.
+  if (r > 0.0 && d > 0.0) {
+    const double bx = l2 + l3 * c3, by = l3 * s3, b = std::sqrt(bx * bx + by * by);
+    const double ca = r / d, sa = z / d, cb = bx / b, sb = by / b;
+    PoseTrig& t = s.trig;
+    t.c1 = x.x() / r;
+    t.s1 = x.y() / r;
+    t.c2 = ca * cb + sa * sb;
+    t.s2 = sa * cb - ca * sb;
+    t.c23 = t.c2 * c3 - t.s2 * s3;
+    t.s23 = t.s2 * c3 + t.c2 * s3;
+  }
   // Near the waist axis q1 is ill defined; near a straight elbow the arm loses a direction.
   if (r < Kinematics::kSingularRadiusM || std::abs(s3) < Kinematics::kMinElbowSin) {
     s.status = IkStatus::near_singular;
@@ -112,24 +129,46 @@ Vec3 Kinematics::forward(const JointArray& q) const noexcept {
   return {r * std::cos(q[0]), r * std::sin(q[0]), z};
 }
 
+PoseTrig Kinematics::trig(const JointArray& q) noexcept {
+  return {std::cos(q[0]), std::sin(q[0]),        std::cos(q[1]),
+          std::sin(q[1]), std::cos(q[1] + q[2]), std::sin(q[1] + q[2])};
+}
+
 Mat3 Kinematics::jacobian(const JointArray& q) const noexcept {
+  return jacobian(trig(q));
+}
+
+Mat3 Kinematics::jacobian(const PoseTrig& t) const noexcept {
   const double l2 = config_.upper_arm_m;
   const double l3 = config_.forearm_m;
-  const double c1 = std::cos(q[0]);
-  const double s1 = std::sin(q[0]);
-  const double c23 = std::cos(q[1] + q[2]);
-  const double s23 = std::sin(q[1] + q[2]);
-  const double r = l2 * std::cos(q[1]) + l3 * c23;
+  const double r = l2 * t.c2 + l3 * t.c23;
   // Radial and vertical rates of the shoulder and elbow, in the plane of the arm.
-  const double dr2 = -l2 * std::sin(q[1]) - l3 * s23;
-  const double dr3 = -l3 * s23;
-  const double dz2 = l2 * std::cos(q[1]) + l3 * c23;
-  const double dz3 = l3 * c23;
+  const double dr2 = -l2 * t.s2 - l3 * t.s23;
+  const double dr3 = -l3 * t.s23;
+  const double dz2 = l2 * t.c2 + l3 * t.c23;
+  const double dz3 = l3 * t.c23;
   Mat3 j;
-  j << -r * s1, c1 * dr2, c1 * dr3,  //
-      r * c1, s1 * dr2, s1 * dr3,    //
+  j << -r * t.s1, t.c1 * dr2, t.c1 * dr3,  //
+      r * t.c1, t.s1 * dr2, t.s1 * dr3,    //
       0.0, dz2, dz3;
   return j;
+}
+
+Vec3 Kinematics::jacobian_rate_times(const JointArray& q, const Vec3& qd) const noexcept {
+  return jacobian_rate_times(trig(q), qd);
+}
+
+Vec3 Kinematics::jacobian_rate_times(const PoseTrig& t, const Vec3& qd) const noexcept {
+  const double l2 = config_.upper_arm_m;
+  const double l3 = config_.forearm_m;
+  const double u1 = qd[0], u2 = qd[1], w = qd[1] + qd[2];
+  // forward() is (r c1, r s1, z) with r = l2 c2 + l3 c23 and z = h + l2 s2 + l3 s23.
+  const double r = l2 * t.c2 + l3 * t.c23;
+  const double dr = -(l2 * t.s2 * u2 + l3 * t.s23 * w);
+  const double ddr = -(l2 * t.c2 * u2 * u2 + l3 * t.c23 * w * w);
+  const double ddz = -(l2 * t.s2 * u2 * u2 + l3 * t.s23 * w * w);
+  return {ddr * t.c1 - 2.0 * dr * t.s1 * u1 - r * t.c1 * u1 * u1,
+          ddr * t.s1 + 2.0 * dr * t.c1 * u1 - r * t.s1 * u1 * u1, ddz};
 }
 
 IkResult Kinematics::inverse(const Vec3& x) const {
@@ -140,6 +179,13 @@ IkResult Kinematics::inverse(const Vec3& x) const {
 IkStatus Kinematics::inverse_fast(const Vec3& x, JointArray& q) const noexcept {
   const Solve s = solve(config_, x);
   q = s.q;
+  return s.status;
+}
+
+IkStatus Kinematics::inverse_fast(const Vec3& x, JointArray& q, PoseTrig& trig) const noexcept {
+  const Solve s = solve(config_, x);
+  q = s.q;
+  trig = s.trig;
   return s.status;
 }
 

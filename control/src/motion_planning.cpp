@@ -84,7 +84,12 @@ PlanResult MotionEngine::plan(const planner::MotionRequest& request, const Joint
   check_path_zones(robot_.safety, result.approach.x, true, [](const Vec3&) {
     return std::string("the approach from where the arm is to waypoint 1");
   });
-  check_path_zones(robot_.safety, result.motion.x, starts_outside && result.approach.size() == 0,
+  // An arm outside may still be outside where the approach ends (a short approach inside a
+  // box it was stopped in): the motion may then start outside as well.
+  const bool approach_ends_outside =
+      result.approach.size() > 0 && !robot_.safety.allows(result.approach.x.back());
+  check_path_zones(robot_.safety, result.motion.x,
+                   starts_outside && (result.approach.size() == 0 || approach_ends_outside),
                    [&](const Vec3& x) {
                      const std::size_t leg = nearest_leg(request.waypoints, x);
                      return "leg " + std::to_string(leg) + " (waypoint " + std::to_string(leg) + " to " +

@@ -34,12 +34,11 @@ void check_path_zones(const core::SafetyZones& zones, const std::vector<Vec3>& x
   if (!zones.enabled) return;
   bool inside = !may_start_outside;
   for (const Vec3& x : xs) {
-    const std::string why = zones.violation(x);
-    if (why.empty()) {
+    if (zones.allows(x)) {
       inside = true;
     } else if (inside) {
       throw Error(ErrorKind::unprocessable, "safety_zone",
-                  where(x) + " passes " + point_text(x) + ", " + why +
+                  where(x) + " passes " + point_text(x) + ", " + zones.violation(x) +
                       "; move the waypoints (GET /api/v1/robot lists the zones)");
     }
   }

@@ -4,6 +4,17 @@
 
 namespace telerobot::core {
 
+bool SafetyZones::allows(const Vec3& p, double slack) const noexcept {
+  if (!enabled) return true;
+  for (int i = 0; i < 3; ++i) {
+    if (p[i] < workspace.min[i] - slack || p[i] > workspace.max[i] + slack) return false;
+  }
+  for (const ZoneBox& box : keep_out) {
+    if (box.contains(p, -slack)) return false;
+  }
+  return true;
+}
+
 std::string SafetyZones::violation(const Vec3& p, double slack) const {
   if (!enabled) return {};
   static constexpr char kAxis[] = {'x', 'y', 'z'};

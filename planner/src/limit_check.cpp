@@ -7,14 +7,14 @@ namespace telerobot::planner {
 
 void finish(Trajectory& trajectory) {
   const std::size_t n = trajectory.q.size();
-  // Written once (assign() would zero every element before it is computed).
+  // Written once (assign() would zero every element before it is computed). Times the
+  // rate rather than divided by the period: a division per joint and sample was most of it.
+  const double rate = 1.0 / trajectory.period_s;
   trajectory.qd.clear();
   trajectory.qd.reserve(n);
   for (std::size_t k = 0; k + 1 < n; ++k) {
     JointArray qd{};
-    for (std::size_t i = 0; i < 3; ++i) {
-      qd[i] = (trajectory.q[k + 1][i] - trajectory.q[k][i]) / trajectory.period_s;
-    }
+    for (std::size_t i = 0; i < 3; ++i) qd[i] = (trajectory.q[k + 1][i] - trajectory.q[k][i]) * rate;
     trajectory.qd.push_back(qd);
   }
   if (n > 0) trajectory.qd.push_back(JointArray{});
@@ -24,17 +24,23 @@ LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits
   LimitReport report;
   const double T = trajectory.period_s;
   const auto& q = trajectory.q;
+  // Ratios by multiplication with reciprocals worked out once (four divisions per joint and
+  // sample were a tenth of planning the paper's path).
+  JointArray per_velocity{}, per_acceleration{};
+  for (std::size_t i = 0; i < 3; ++i) {
+    per_velocity[i] = 1.0 / (T * limits.max_velocity[i]);
+    per_acceleration[i] = 1.0 / (T * T * limits.max_acceleration[i]);
+  }
   for (std::size_t k = 0; k + 1 < q.size(); ++k) {
     for (std::size_t i = 0; i < 3; ++i) {
-      const double v = std::abs(q[k + 1][i] - q[k][i]) / T / limits.max_velocity[i];
+      const double v = std::abs(q[k + 1][i] - q[k][i]) * per_velocity[i];
       if (v > report.peak_velocity_ratio) {
         report.peak_velocity_ratio = v;
         report.velocity_joint = static_cast<int>(i);
         report.velocity_sample = k;
       }
       if (k == 0) continue;
-      const double a =
-          std::abs(q[k + 1][i] - 2.0 * q[k][i] + q[k - 1][i]) / (T * T) / limits.max_acceleration[i];
+      const double a = std::abs(q[k + 1][i] - 2.0 * q[k][i] + q[k - 1][i]) * per_acceleration[i];
       if (a > report.peak_acceleration_ratio) {
         report.peak_acceleration_ratio = a;
         report.acceleration_joint = static_cast<int>(i);

@@ -6,11 +6,9 @@
 namespace telerobot::planner::detail {
 namespace {
 
-constexpr double kBracket = 1e-9;  // relative half width of the bracket around the limit curve
-
 // x* of acceleration_range() in closed form: with c = b/a and w = lim/|a| per joint and side,
 // the acceleration bounds are -w_i - c_i x <= u <= w_j - c_j x, feasible while
-// (c_j - c_i) x <= w_i + w_j for every pair. Only a guess for the bisection's bracket.
+// (c_j - c_i) x <= w_i + w_j for every pair.
 double feasible_limit(const GridPoint& g, const Vec3& amax) {
   double c[6], w[6];
   int m = 0;
@@ -44,43 +42,34 @@ void limit_curve(const std::vector<GridPoint>& grid, const Vec3& amax, std::vect
   mvc.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
     double lo, hi;
-    double cap = grid[k].x_cap;
+    const double cap = grid[k].x_cap;
     if (cap == 0.0 || acceleration_range(grid[k], amax, cap, lo, hi)) {
       mvc[k] = cap;
       continue;
     }
-    // The largest feasible x by bisection. The feasible x are an interval [0, x*] (the
-    // constraints are linear in u and x), so once the bounds of a narrow bracket around x*
-    // (solved in closed form) test feasible and infeasible, every midpoint outside the
-    // bracket is decided by comparison and only those inside it are tested: the same
-    // midpoints, the same decisions, the same result, in a fifth of the tests.
-    const double x_star = feasible_limit(grid[k], amax);
-    double below = 0.0, above = kInf;  // feasible at or below `below`, not at or above `above`
+    // The feasible x are an interval [0, x*] (the constraints are linear in u and x), and x*
+    // has a closed form: take it, or the first double a few ulps to a billionth below it that
+    // tests feasible as rounded. Only where none does (a degenerate constraint), bisect.
+    const double x_star = std::min(feasible_limit(grid[k], amax), cap);
+    double found = -1.0;
     if (std::isfinite(x_star) && x_star > 0.0) {
-      const double lo_br = x_star * (1.0 - kBracket), hi_br = x_star * (1.0 + kBracket);
-      if (acceleration_range(grid[k], amax, lo_br, lo, hi) &&
-          !acceleration_range(grid[k], amax, hi_br, lo, hi)) {
-        below = lo_br;
-        above = hi_br;
+      for (double shrink : {0.0, 1e-15, 1e-13, 1e-11, 1e-9}) {
+        const double x = x_star * (1.0 - shrink);
+        if (acceleration_range(grid[k], amax, x, lo, hi)) {
+          found = x;
+          break;
+        }
       }
     }
-    double a = 0.0, b = std::isfinite(cap) ? cap : 100.0;
-    if (above < kInf) {
-      // Every midpoint tested lies strictly inside (below, above).
-      const BracketedRange inside(grid[k], amax, below, above);
+    if (found < 0.0) {
+      double a = 0.0, b = std::isfinite(cap) ? cap : 100.0;
       for (int it = 0; it < 60; ++it) {
         const double mid = 0.5 * (a + b);
-        const bool feasible = mid <= below || (mid < above && inside.feasible(mid));
-        (feasible ? a : b) = mid;
+        (acceleration_range(grid[k], amax, mid, lo, hi) ? a : b) = mid;
       }
-    } else {
-      for (int it = 0; it < 60; ++it) {
-        const double mid = 0.5 * (a + b);
-        const bool feasible = mid <= below || (mid < above && acceleration_range(grid[k], amax, mid, lo, hi));
-        (feasible ? a : b) = mid;
-      }
+      found = a;
     }
-    mvc[k] = a;
+    mvc[k] = found;
   }
 }
 

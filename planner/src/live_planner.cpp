@@ -74,6 +74,7 @@ void LivePlanner::replan() {
   path_ = make_polyline(p_, points, speeds, stops);
   t_ = 0.0;
   hint_ = 0;
+  joint_hint_ = 0;
   if (path_.empty()) {
     // Every planned target is where the arm already is.
     for (std::size_t i = 0; i < planned_; ++i)
@@ -111,8 +112,9 @@ std::size_t LivePlanner::commit(std::size_t count, std::vector<LiveSample>& out)
     double s = 0.0, s_dot = 0.0;
     const bool last = t >= timed_.duration_s();
     timed_.state_at(t, s, s_dot, hint_);
-    const PathPoint pp = path_.at(last ? path_.length() : s);
-    kinematics_.inverse_fast(pp.p, q_);
+    const double at = last ? path_.length() : s;
+    const PathPoint pp = path_.at(at);
+    timed_.joints_at(at, joint_hint_, q_);
     p_ = pp.p;
     speed_ = last ? 0.0 : s_dot;
     t_ = t;

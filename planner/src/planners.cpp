@@ -118,15 +118,29 @@ Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& 
   }
   // The tool moves at |J(q(sigma)) dq| sigma_dot: bound its largest value along the move (on
   // a fine grid of sigma, with a margin for between the grid points) by the speed asked for.
+  // The grid's points and rates also give the tool's point at every sample: a cubic Hermite
+  // in sigma through forward kinematics and J dq (off it by about 1e-11 m), where three sines
+  // and cosines per sample were a quarter of planning the paper's path.
   const Eigen::Vector3d dq(to[0] - from[0], to[1] - from[1], to[2] - from[2]);
+  constexpr int kGrid = 256;
+  std::vector<Vec3> knot_x(kGrid + 1), knot_dx(kGrid + 1);
   double tool_per_sigma = 0.0;
-  constexpr int kGrid = 64;
   for (int k = 0; k <= kGrid; ++k) {
     const double sigma = static_cast<double>(k) / kGrid;
     JointArray q{};
     for (std::size_t i = 0; i < 3; ++i) q[i] = from[i] + (to[i] - from[i]) * sigma;
-    tool_per_sigma = std::max(tool_per_sigma, (kinematics.jacobian(q) * dq).norm());
+    knot_x[static_cast<std::size_t>(k)] = kinematics.forward(q);
+    knot_dx[static_cast<std::size_t>(k)] = kinematics.jacobian(q) * dq;
+    tool_per_sigma = std::max(tool_per_sigma, knot_dx[static_cast<std::size_t>(k)].norm());
   }
+  auto tool_at = [&](double sigma) {
+    const double g = std::clamp(sigma, 0.0, 1.0) * kGrid;
+    const auto j = static_cast<std::size_t>(std::min(static_cast<int>(g), kGrid - 1));
+    const double tau = g - static_cast<double>(j), h = 1.0 / kGrid;
+    const double tau2 = tau * tau, tau3 = tau2 * tau;
+    return Vec3((2.0 * tau3 - 3.0 * tau2 + 1.0) * knot_x[j] + (tau3 - 2.0 * tau2 + tau) * h * knot_dx[j] +
+                (3.0 * tau2 - 2.0 * tau3) * knot_x[j + 1] + (tau3 - tau2) * h * knot_dx[j + 1]);
+  };
   if (max_speed_m_s > 0.0) duration = std::max(duration, 1.5 * 1.02 * tool_per_sigma / max_speed_m_s);
   Trajectory trajectory;
   trajectory.period_s = period;
@@ -151,7 +165,7 @@ Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& 
     JointArray q{};
     for (std::size_t i = 0; i < 3; ++i) q[i] = from[i] + (to[i] - from[i]) * sigma;
     trajectory.q.push_back(q);
-    trajectory.x.push_back(kinematics.forward(q));
+    trajectory.x.push_back(tool_at(sigma));
   }
   finish(trajectory);
   return trajectory;

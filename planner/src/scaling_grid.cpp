@@ -13,7 +13,8 @@ namespace telerobot::planner::detail {
 namespace {
 
 constexpr std::size_t kMinIntervalsPerPiece = 8;
-constexpr double kArcStepRad = 0.01;
+constexpr double kArcStepRad = 0.03;
+constexpr double kEdgeStepM = 5e-5;
 
 std::string format_point(const Vec3& p) {
   std::ostringstream out;
@@ -22,26 +23,22 @@ std::string format_point(const Vec3& p) {
   return out.str();
 }
 
-Side side_at(const GridInput& in, const PathPiece& piece, double local_s, double& x_cap) {
+Side side_at(const GridInput& in, const PathPiece& piece, double local_s, Vec3& q_out, double& x_cap) {
   const PathPoint pp = piece.at(local_s);
   JointArray q{};
-  const arm::IkStatus status = in.kinematics.inverse_fast(pp.p, q);
+  arm::PoseTrig trig;
+  const arm::IkStatus status = in.kinematics.inverse_fast(pp.p, q, trig);
   if (status != arm::IkStatus::ok) {
     const arm::IkResult why = in.kinematics.inverse(pp.p);
     throw Error(ErrorKind::unprocessable, "unreachable_waypoint",
                 in.name_leg(piece.leg) + " passes " + format_point(pp.p) + ": " + why.message);
   }
-  const arm::Mat3 jac = in.kinematics.jacobian(q);
+  q_out = Vec3(q[0], q[1], q[2]);
+  const arm::Mat3 jac = in.kinematics.jacobian(trig);
   const Lu3 lu(jac);
   const Vec3 dq = lu.solve(pp.dp);
-  // d(J)/ds * q' by a central difference of the Jacobian along q'.
-  constexpr double h = 1e-6;
-  JointArray qp{}, qm{};
-  for (std::size_t i = 0; i < 3; ++i) {
-    qp[i] = q[i] + h * dq[static_cast<Eigen::Index>(i)];
-    qm[i] = q[i] - h * dq[static_cast<Eigen::Index>(i)];
-  }
-  const Vec3 jdot_dq = (in.kinematics.jacobian(qp) - in.kinematics.jacobian(qm)) / (2.0 * h) * dq;
+  // p'' = J q'' + J'(q, q') q', so q'' = J^-1 (p'' - J'(q, q') q').
+  const Vec3 jdot_dq = in.kinematics.jacobian_rate_times(trig, dq);
   if (in.refuse_slow_lines && piece.kind == PathPiece::Kind::line) {
     for (Eigen::Index i = 0; i < 3; ++i) {
       const double needed = piece.speed_limit * std::abs(dq[i]);
@@ -66,45 +63,68 @@ Side side_at(const GridInput& in, const PathPiece& piece, double local_s, double
   return side;
 }
 
+// Appends the stations of `piece` (0 and its length included). On arcs the joint
+// accelerations turn with the curvature vector: a station at least every kArcStepRad of turn
+// keeps the constraints between them. Where two pieces meet, the interval on either side
+// must suit both pieces' constraints at once, which slows the path over that interval: the
+// steps grow from kEdgeStepM at either end by half each time up to the piece's step, so that
+// the slowing is as short as on a grid of kEdgeStepM throughout, at a tenth of its points.
+void piece_stations(const GridInput& in, const PathPiece& piece, std::vector<double>& out) {
+  const double length = piece.length;
+  const double step = piece.kind == PathPiece::Kind::arc
+                          ? std::min(in.max_grid_step_m, piece.radius * kArcStepRad)
+                          : in.max_grid_step_m;
+  const double edge_step = std::min(kEdgeStepM, step);
+  double edge[64];  // distances from an end, growing steps, below half the piece
+  int edges = 0;
+  for (double d = edge_step, h = edge_step; h < step && d < 0.25 * length && edges < 64; h *= 1.5, d += h)
+    edge[edges++] = d;
+  const double reach = edges > 0 ? edge[edges - 1] : 0.0;
+  const double middle = length - 2.0 * reach;
+  const auto n = std::max<std::size_t>(edges > 0 ? 1 : kMinIntervalsPerPiece,
+                                       static_cast<std::size_t>(std::ceil(middle / step)));
+  out.push_back(0.0);
+  for (int i = 0; i < edges; ++i) out.push_back(edge[i]);
+  for (std::size_t k = 1; k < n; ++k)
+    out.push_back(reach + middle * static_cast<double>(k) / static_cast<double>(n));
+  if (edges > 0) out.push_back(length - reach);
+  for (int i = edges - 2; i >= 0; --i) out.push_back(length - edge[i]);
+  out.push_back(length);
+}
+
 }  // namespace
 
 void build_grid(const GridInput& in, const Path& path, std::vector<GridPoint>& grid) {
   const auto& pieces = path.pieces();
   grid.clear();
-  // Intervals of every piece, counted first so that the grid is allocated once (growing it
-  // point by point cost a quarter of the planning time in copies and page faults).
-  std::vector<std::size_t> intervals(pieces.size());
-  std::size_t points = 1;
+  // Every piece's stations (arc lengths from its start), worked out first so that the grid
+  // is allocated once (growing it point by point cost a quarter of the planning time in
+  // copies and page faults).
+  std::vector<double> stations;
+  std::vector<std::size_t> first(pieces.size() + 1, 0);
   for (std::size_t p = 0; p < pieces.size(); ++p) {
-    const PathPiece& piece = pieces[p];
-    // On arcs the joint accelerations turn with the curvature vector: at least one grid point
-    // every kArcStepRad of turn keeps the constraints between grid points.
-    const double step = piece.kind == PathPiece::Kind::arc
-                            ? std::min(in.max_grid_step_m, piece.radius * kArcStepRad)
-                            : in.max_grid_step_m;
-    intervals[p] = std::max<std::size_t>(kMinIntervalsPerPiece,
-                                         static_cast<std::size_t>(std::ceil(piece.length / step)));
-    points += intervals[p];
+    first[p] = stations.size();
+    piece_stations(in, pieces[p], stations);
   }
-  grid.reserve(points);
+  first[pieces.size()] = stations.size();
+  grid.reserve(stations.size());
   for (std::size_t p = 0; p < pieces.size(); ++p) {
     check_planning_stopped();
     const PathPiece& piece = pieces[p];
-    const std::size_t n = intervals[p];
-    for (std::size_t k = 0; k <= n; ++k) {
-      const double local = piece.length * static_cast<double>(k) / static_cast<double>(n);
-      if (k == 0 && p > 0) {
+    for (std::size_t i = first[p]; i < first[p + 1]; ++i) {
+      const double local = stations[i];
+      if (i == first[p] && p > 0) {
         // Shared boundary with the previous piece: add this piece's side to it.
         GridPoint& g = grid.back();
         g.left = g.right;
         g.has_left = true;
-        g.right = side_at(in, piece, 0.0, g.x_cap);
+        g.right = side_at(in, piece, 0.0, g.q, g.x_cap);
         continue;
       }
       GridPoint g;
       g.s = piece.s0 + local;
-      g.right = side_at(in, piece, local, g.x_cap);
-      if (k == n && piece.stop_at_end) g.x_cap = 0.0;
+      g.right = side_at(in, piece, local, g.q, g.x_cap);
+      if (i + 1 == first[p + 1] && piece.stop_at_end) g.x_cap = 0.0;
       grid.push_back(g);
     }
   }

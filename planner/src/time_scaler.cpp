@@ -191,6 +191,19 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
   out.t_.resize(n);
   out.t_[0] = 0.0;
   for (std::size_t k = 0; k < n; ++k) out.s_[k] = grid[k].s;
+  // The joints between grid points: the cubic Hermite through the grid's inverse kinematics
+  // and q'(s) on the interval's piece (TimedPath::joints_at), as polynomial coefficients.
+  out.joints_.resize(n > 0 ? n - 1 : 0);
+  out.per_length_.resize(n > 0 ? n - 1 : 0);
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    const GridPoint& g0 = grid[k];
+    const GridPoint& g1 = grid[k + 1];
+    const double h = g1.s - g0.s;
+    const Vec3 m0 = g0.right.a * h, m1 = (g1.has_left ? g1.left.a : g1.right.a) * h;
+    const Vec3 dq = g1.q - g0.q;
+    out.joints_[k] = {{g0.q, m0, 3.0 * dq - 2.0 * m0 - m1, m0 + m1 - 2.0 * dq}};
+    out.per_length_[k] = h > 0.0 ? 1.0 / h : 0.0;
+  }
   for (std::size_t k = 0; k + 1 < n; ++k) {
     const double ds = out.s_[k + 1] - out.s_[k];
     const double v = std::sqrt(out.x_[k]) + std::sqrt(out.x_[k + 1]);

@@ -29,6 +29,19 @@ void TimedPath::state_at(double t, double& s, double& s_dot, std::size_t& hint) 
   s_dot = std::max(0.0, v0 + u * tau);
 }
 
+void TimedPath::joints_at(double s, std::size_t& hint, JointArray& q) const noexcept {
+  const std::size_t n = s_.size();
+  if (n < 2) return;
+  std::size_t k = std::min(hint, n - 2);
+  while (k > 0 && s_[k] > s) --k;
+  while (k + 2 < n && s_[k + 1] < s) ++k;
+  hint = k;
+  const double tau = std::clamp((s - s_[k]) * per_length_[k], 0.0, 1.0);
+  const Vec3* c = joints_[k].c;
+  for (Eigen::Index i = 0; i < 3; ++i)
+    q[static_cast<std::size_t>(i)] = c[0][i] + tau * (c[1][i] + tau * (c[2][i] + tau * c[3][i]));
+}
+
 double TimedPath::time_at(double s) const noexcept {
   const auto it = std::lower_bound(s_.begin(), s_.end(), s);
   if (it == s_.end()) return duration_s();

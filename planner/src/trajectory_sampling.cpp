@@ -1,4 +1,5 @@
-// The timed path sampled at the control period, one inverse kinematics per sample.
+// The timed path sampled at the control period: the path point, and the joints between the
+// grid's inverse kinematics (TimedPath::joints_at).
 #include "telerobot/planner/time_scaling.hpp"
 
 namespace telerobot::planner {
@@ -7,13 +8,13 @@ void TimeScaler::sample(const Path& path, const TimedPath& timed, double period_
                         Trajectory& out) const {
   out.period_s = period_s;
   const double duration = timed.duration_s();
-  std::size_t hint = 0, piece_hint = 0;
+  std::size_t hint = 0, piece_hint = 0, joint_hint = 0;
   JointArray q{};
   auto push = [&](double s) {
     piece_hint = path.piece_at(s, piece_hint);
     const PathPiece& piece = path.pieces()[piece_hint];
     const Vec3 p = piece.at(s - piece.s0).p;
-    kinematics_.inverse_fast(p, q);  // reachability was checked on the grid
+    timed.joints_at(s, joint_hint, q);  // reachability was checked on the grid
     out.q.push_back(q);
     out.x.push_back(p);
   };

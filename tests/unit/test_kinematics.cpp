@@ -87,6 +87,44 @@ TEST_F(KinematicsTest, JacobianMatchesCentralFiniteDifferences) {
   }
 }
 
+TEST_F(KinematicsTest, JacobianRateMatchesTheSecondDifferenceOfForwardKinematics) {
+  std::mt19937_64 rng(kSeed + 2);
+  std::uniform_real_distribution<double> rate(-3.0, 3.0);
+  constexpr double kStep = 1e-4;
+  for (int n = 0; n < 2000; ++n) {
+    const JointArray q = random_joints(config_, rng);
+    const Vec3 qd(rate(rng), rate(rng), rate(rng));
+    auto along = [&](double e) {
+      JointArray at = q;
+      for (std::size_t i = 0; i < kJoints; ++i) at[i] += e * qd[static_cast<Eigen::Index>(i)];
+      return kin_.forward(at);
+    };
+    const Vec3 second = (along(kStep) - 2.0 * along(0.0) + along(-kStep)) / (kStep * kStep);
+    EXPECT_LT((kin_.jacobian_rate_times(q, qd) - second).norm(), 1e-5) << "n " << n;
+  }
+}
+
+TEST_F(KinematicsTest, InverseGivesThePosesSinesAndCosinesWithoutTrigonometry) {
+  std::mt19937_64 rng(kSeed + 3);
+  int checked = 0;
+  for (int n = 0; n < 5000; ++n) {
+    const JointArray q = random_joints(config_, rng);
+    if (!regular_front_pose(kin_, q)) continue;
+    JointArray solved{};
+    PoseTrig t;
+    ASSERT_EQ(kin_.inverse_fast(kin_.forward(q), solved, t), IkStatus::ok);
+    const PoseTrig want = Kinematics::trig(solved);
+    EXPECT_NEAR(t.c1, want.c1, 1e-12);
+    EXPECT_NEAR(t.s1, want.s1, 1e-12);
+    EXPECT_NEAR(t.c2, want.c2, 1e-12);
+    EXPECT_NEAR(t.s2, want.s2, 1e-12);
+    EXPECT_NEAR(t.c23, want.c23, 1e-12);
+    EXPECT_NEAR(t.s23, want.s23, 1e-12);
+    ++checked;
+  }
+  EXPECT_GT(checked, 1000);
+}
+
 TEST_F(KinematicsTest, PaperWaypointsSolveWellInsideTheRanges) {
   const std::array<Vec3, 4> points = {Vec3(0.227, 0.034, 0.360), Vec3(0.318, 0.067, 0.255),
                                       Vec3(0.280, -0.100, 0.300), Vec3(0.280, 0.034, 0.360)};

@@ -80,6 +80,19 @@ TEST(HighLevelPlanner, MeetsJointLimitsAllowanceAndAssignedSpeedOnRandomWaypoint
     EXPECT_LT((t.x.front() - request.waypoints.front()).norm(), 1e-9);
     EXPECT_LT((t.x.back() - request.waypoints.back()).norm(), 1e-9);
     for (std::size_t k = 0; k < t.q.size(); ++k) ASSERT_TRUE(kin.within_limits(t.q[k]));
+    // The joints the loop will drive put the tool on the planned point: every sample's
+    // joints against the point's own inverse kinematics, and forward kinematics back.
+    double worst_rad = 0.0, worst_m = 0.0;
+    for (std::size_t k = 0; k < t.q.size(); ++k) {
+      const arm::IkResult ik = kin.inverse(t.x[k]);
+      ASSERT_EQ(ik.status, arm::IkStatus::ok) << ik.message;
+      for (std::size_t i = 0; i < 3; ++i) worst_rad = std::max(worst_rad, std::abs(t.q[k][i] - ik.q[i]));
+      worst_m = std::max(worst_m, (kin.forward(t.q[k]) - t.x[k]).norm());
+    }
+    if (std::getenv("TELEROBOT_VERBOSE"))
+      std::printf("trial %d: joints off by %.3g rad, tool by %.3g m\n", trial, worst_rad, worst_m);
+    EXPECT_LT(worst_rad, 1e-8) << "trial " << trial;  // at most 4e-10 here when written
+    EXPECT_LT(worst_m, 1e-9) << "trial " << trial;    // at most 1e-10
   }
   EXPECT_GT(planned, 100);
 }
@@ -95,6 +108,10 @@ TEST(HighLevelPlanner, PaperPathCruisesAtTheAssignedSpeedAndRoundsBothCorners) {
   EXPECT_LE(t.duration_s(), 16.0);
   EXPECT_GT(t.duration_s(), 0.47 / 0.03);
   for (double d : t.corner_deviation_m) EXPECT_NEAR(d, 0.002, 1e-5);
+  double worst_m = 0.0;
+  for (std::size_t k = 0; k < t.q.size(); ++k)
+    worst_m = std::max(worst_m, (kin.forward(t.q[k]) - t.x[k]).norm());
+  EXPECT_LT(worst_m, 1e-9);
 }
 
 TEST(HighLevelPlanner, RefusesAnUnreachableWaypointNamingIt) {
@@ -159,4 +176,26 @@ TEST(JointMove, ArrivesTogetherWithinHalfTheLimits) {
   EXPECT_LE(report.peak_velocity_ratio, 0.5 + 1e-6);
   EXPECT_LE(report.peak_acceleration_ratio, 0.5 + 0.01);
   EXPECT_NEAR(t.q.back()[2], -2.0, 1e-12);
+}
+
+TEST(JointMove, EverySamplesToolPointIsWhereItsJointsPutTheTool) {
+  const auto config = robot();
+  const arm::Kinematics kin(config);
+  // Short and long moves, the longest across most of every joint's range.
+  JointArray lo{}, hi{};
+  for (std::size_t i = 0; i < 3; ++i) {
+    lo[i] = config.joints[i].min + 0.1;
+    hi[i] = config.joints[i].max - 0.1;
+  }
+  for (const auto& [from, to] : std::vector<std::pair<JointArray, JointArray>>{
+           {config.home, {0.3, 1.2, -2.0}}, {config.home, {0.01, 0.0, 0.02}}, {lo, hi}, {hi, lo}}) {
+    const Trajectory t = plan_joint_move(kin, from, to, 0.5, 0.1);
+    ASSERT_GT(t.q.size(), 2u);
+    double worst_m = 0.0;
+    for (std::size_t k = 0; k < t.q.size(); ++k)
+      worst_m = std::max(worst_m, (kin.forward(t.q[k]) - t.x[k]).norm());
+    EXPECT_LT(worst_m, 1e-9);
+    EXPECT_EQ(t.x.front(), kin.forward(from));
+    EXPECT_EQ(t.x.back(), kin.forward(t.q.back()));
+  }
 }

@@ -1,6 +1,6 @@
-// The planner's shortcuts against the straightforward computations they replace, bit for
-// bit: the 3x3 LU against Eigen::PartialPivLU, and the limit curve's bracketed feasibility
-// test against acceleration_range().
+// The planner's shortcuts against the straightforward computations they replace: the 3x3 LU
+// against Eigen::PartialPivLU bit for bit, and the limit curve's closed form against a
+// bisection of acceleration_range() to the last bit.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -59,12 +59,13 @@ TEST(PlannerExact, Lu3SolvesAsEigenPartialPivLuToTheBit) {
   }
 }
 
-TEST(PlannerExact, BracketedRangeDecidesAsAccelerationRangeInsideItsBracket) {
+TEST(PlannerExact, LimitCurveIsTheLargestFeasibleSpeedToABillionth) {
   std::mt19937_64 rng(47);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0), pos(0.0, 1.0);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
   std::uniform_int_distribution<int> pick(0, 9);
   const Vec3 amax(2.0, 1.5, 3.0);
-  int decided_both_ways = 0;
+  int below_cap = 0;
+  std::vector<GridPoint> grid;
   for (int trial = 0; trial < 20000; ++trial) {
     GridPoint g;
     auto random_side = [&](Side& side) {
@@ -83,32 +84,28 @@ TEST(PlannerExact, BracketedRangeDecidesAsAccelerationRangeInsideItsBracket) {
       else
         g.left.b += Vec3(unit(rng), unit(rng), unit(rng)) * 1e-10;
     }
-    // The brackets limit_curve() uses: around where feasibility ends.
-    double lo, hi, a = 0.0, b = 1e4;
-    for (int it = 0; it < 200; ++it) {
-      const double mid = 0.5 * (a + b);
-      (acceleration_range(g, amax, mid, lo, hi) ? a : b) = mid;
-    }
-    const double width = pick(rng) < 5 ? 1e-9 : 1e-6;
-    const double x_lo = a * (1.0 - width), x_hi = a * (1.0 + width);
-    if (!(x_lo > 0.0)) continue;
-    const BracketedRange inside(g, amax, x_lo, x_hi);
-    bool seen[2] = {false, false};
-    for (int k = 1; k < 400; ++k) {
-      const double x = x_lo + (x_hi - x_lo) * (k < 200 ? k / 400.0 : pos(rng));
-      if (!(x > x_lo && x < x_hi)) continue;
-      const bool expected = acceleration_range(g, amax, x, lo, hi);
-      ASSERT_EQ(inside.feasible(x), expected) << "trial " << trial << " x " << x;
-      seen[expected] = true;
-    }
-    // And at the neighbouring doubles of the boundary, where rounding decides.
-    double x = std::nextafter(a, 0.0);
-    for (int n = 0; n < 4; ++n, x = std::nextafter(x, 1e300)) {
-      if (!(x > x_lo && x < x_hi)) continue;
-      ASSERT_EQ(inside.feasible(x), acceleration_range(g, amax, x, lo, hi))
-          << "trial " << trial << " x " << x;
-    }
-    if (seen[0] && seen[1]) ++decided_both_ways;
+    g.x_cap = std::pow(10.0, 2.0 * unit(rng));  // the assigned speed always caps it
+    grid.push_back(g);
   }
-  EXPECT_GT(decided_both_ways, 5000);  // the brackets do hold the boundary
+  std::vector<double> mvc;
+  limit_curve(grid, amax, mvc);
+  ASSERT_EQ(mvc.size(), grid.size());
+  for (std::size_t k = 0; k < grid.size(); ++k) {
+    const GridPoint& g = grid[k];
+    // The reference: bisection on acceleration_range() to the last bit.
+    double lo, hi, a = 0.0, b = g.x_cap;
+    if (acceleration_range(g, amax, b, lo, hi)) {
+      a = b;
+    } else {
+      for (int it = 0; it < 200; ++it) {
+        const double mid = 0.5 * (a + b);
+        (acceleration_range(g, amax, mid, lo, hi) ? a : b) = mid;
+      }
+      ++below_cap;
+    }
+    EXPECT_TRUE(mvc[k] == 0.0 || acceleration_range(g, amax, mvc[k], lo, hi)) << "point " << k;
+    EXPECT_LE(mvc[k], std::max(a * (1.0 + 1e-12), a + 1e-300)) << "point " << k;
+    EXPECT_GE(mvc[k], a * (1.0 - 1e-9)) << "point " << k;
+  }
+  EXPECT_GT(below_cap, 5000);  // the limit, not the cap, decides at most points
 }

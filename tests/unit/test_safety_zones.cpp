@@ -59,6 +59,27 @@ class SafetyZones : public ::testing::Test {
 
 }  // namespace
 
+TEST(SafetyZonesCheck, AllowsSaysWhatViolationSaysAroundEveryBoundary) {
+  const core::SafetyZones zones = zoned_robot().safety;
+  // Points on a grid that straddles the workspace's and the fixture's faces, with and
+  // without the loop's slack.
+  int allowed = 0, refused = 0;
+  for (double x = 0.25; x <= 0.31; x += 0.0025) {
+    for (double y = -0.05; y <= 0.05; y += 0.0025) {
+      for (double z = 0.18; z <= 0.34; z += 0.0025) {
+        for (double slack : {0.0, 0.005}) {
+          const Vec3 p(x, y, z);
+          const bool allows = zones.allows(p, slack);
+          EXPECT_EQ(allows, zones.violation(p, slack).empty()) << p.transpose() << " slack " << slack;
+          (allows ? allowed : refused)++;
+        }
+      }
+    }
+  }
+  EXPECT_GT(allowed, 1000);
+  EXPECT_GT(refused, 1000);
+}
+
 TEST_F(SafetyZones, ThePlannerRefusesAWaypointOrALegThatCrossesAZoneNamingIt) {
   const arm::RobotConfig robot = zoned_robot();
   control::LockstepSystem system(robot, options_, arm::Kinematics(robot).inverse_or_throw(kA, "a"));
@@ -144,8 +165,12 @@ TEST_F(SafetyZones, TheLoopStopsAndFaultsWhenTheMeasuredPointLeavesTheZones) {
   system.engine().reset();
   for (int c = 0; c < 20; ++c) system.step();
   EXPECT_EQ(system.loop().mode(), rt::LoopMode::hold);
-  const auto back = system.engine().plan(high({rest, kA}), system.engine().hold_position());
-  system.engine().start_motion(high({rest, kA}), back);
+  // From the rest point as an operator would type it off the display, to a tenth of a
+  // millimetre: a short approach to it, inside the box too, then the way out.
+  const Vec3 typed = (rest * 1e4).array().round() / 1e4;
+  const auto back = system.engine().plan(high({typed, kA}), system.engine().hold_position());
+  EXPECT_GT(back.approach.size(), 0u);
+  system.engine().start_motion(high({typed, kA}), back);
   for (int c = 0; c < 10000 && system.engine().busy(); ++c) system.step();
   EXPECT_EQ(system.engine().motions().back().status, control::MotionStatus::done)
       << system.engine().motions().back().message;

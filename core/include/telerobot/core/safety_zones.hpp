@@ -34,6 +34,8 @@ struct SafetyZones {
   // Why `p` is not allowed ("inside keep-out zone 'table'", "outside the workspace (z above
   // 0.700 m)"), or empty when it is. `slack` > 0 tolerates that much (the loop's margin).
   std::string violation(const Vec3& p, double slack = 0.0) const;
+  // violation(p, slack).empty(), without building the text (for checking whole paths).
+  bool allows(const Vec3& p, double slack = 0.0) const noexcept;
 };
 
 }  // namespace telerobot::core

@@ -78,7 +78,7 @@ class LivePlanner {
   Path path_;
   TimedPath timed_;
   double t_ = 0.0;  // time of the last committed sample on the current plan
-  std::size_t hint_ = 0;
+  std::size_t hint_ = 0, joint_hint_ = 0;
   bool dirty_ = false;
   bool moving_ = false;
   Vec3 p_ = Vec3::Zero();  // last committed point

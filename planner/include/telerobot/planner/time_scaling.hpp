@@ -32,6 +32,12 @@ class TimedPath {
   double length() const noexcept { return s_.empty() ? 0.0 : s_.back(); }
   // Arc length and speed at time t (clamped to the ends); `hint` speeds up forward scans.
   void state_at(double t, double& s, double& s_dot, std::size_t& hint) const noexcept;
+  // Joint angles at arc length s: a cubic Hermite between the grid points around s, through
+  // their inverse kinematics and its derivative q'(s). Off the exact inverse kinematics of
+  // the path point by the fourth power of the grid step times q''''(s) / 384 (at most 4e-10
+  // rad, 1e-10 m at the tool, over test_planner's 150 random paths), and nine multiplications
+  // instead of four arc tangents. `hint` speeds up forward scans.
+  void joints_at(double s, std::size_t& hint, JointArray& q) const noexcept;
   // First time the path reaches arc length s.
   double time_at(double s) const noexcept;
   double peak_speed() const noexcept;
@@ -39,6 +45,13 @@ class TimedPath {
  private:
   friend class TimeScaler;
   std::vector<double> s_, x_, t_;  // x = s_dot^2
+  // On every grid interval k, the joints' cubic in tau = (s - s_[k]) / its length:
+  // q = c[0] + tau (c[1] + tau (c[2] + tau c[3])); and 1 / its length.
+  struct JointCubic {
+    Vec3 c[4];
+  };
+  std::vector<JointCubic> joints_;
+  std::vector<double> per_length_;
 };
 
 class TimeScaler {
@@ -57,7 +70,7 @@ class TimeScaler {
   // Starts at `start_speed` (m/s) and ends at rest. Throws Error(unprocessable,
   // "unreachable_waypoint") when the path leaves the workspace or comes near a singularity.
   TimedPath scale(const Path& path, double start_speed, const LegNamer& name_leg,
-                  double max_grid_step_m = 1e-4) const;
+                  double max_grid_step_m = 1e-3) const;
 
   // Samples the timed path every `period_s` from `t0` (inclusive) while t <= duration,
   // always ending with the final point. Appends to `out` (q, x; qd filled by finish()).
