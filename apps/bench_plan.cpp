@@ -171,7 +171,19 @@ int main(int argc, char** argv) {
     wire::json out_cases = wire::json::array();
     for (const Case& c : cases) {
       if (!only.empty() && std::find(only.begin(), only.end(), c.name) == only.end()) continue;
-      const control::PlanResult first = engine.plan(c.request, from);  // untimed: warms the caches
+      // Two plans before the timed ones, reported apart: the first warms the caches, the
+      // second is made while the first is still held (as the running motion holds its samples
+      // while the next one is planned), so that the heap has grown to what steady use needs;
+      // each timed plan then reuses the memory of the one before.
+      auto timed_plan = [&](double& took_us) {
+        const auto began = std::chrono::steady_clock::now();
+        control::PlanResult plan = engine.plan(c.request, from);
+        took_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - began).count();
+        return plan;
+      };
+      double warm_up_us[2] = {0.0, 0.0};
+      const control::PlanResult first = timed_plan(warm_up_us[0]);
+      timed_plan(warm_up_us[1]);
       std::vector<double> us, cpu_us;
       us.reserve(static_cast<std::size_t>(iterations));
       cpu_us.reserve(static_cast<std::size_t>(iterations));
@@ -196,6 +208,7 @@ int main(int argc, char** argv) {
            {"samples", first.approach.size() + first.motion.size()},
            {"fingerprint", print},
            {"iterations", iterations},
+           {"warm_up_us", {warm_up_us[0], warm_up_us[1]}},
            {"plan_us",
             {{"p50", percentile(us, 0.50)},
              {"p99", percentile(us, 0.99)},

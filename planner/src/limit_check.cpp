@@ -12,10 +12,12 @@ void finish(Trajectory& trajectory) {
   const double rate = 1.0 / trajectory.period_s;
   trajectory.qd.clear();
   trajectory.qd.reserve(n);
+  // Each element built in place from its three values: filling a local array joint by joint
+  // and copying it made every copy wait on its three stores (most of this loop's time).
   for (std::size_t k = 0; k + 1 < n; ++k) {
-    JointArray qd{};
-    for (std::size_t i = 0; i < 3; ++i) qd[i] = (trajectory.q[k + 1][i] - trajectory.q[k][i]) * rate;
-    trajectory.qd.push_back(qd);
+    const JointArray& a = trajectory.q[k];
+    const JointArray& b = trajectory.q[k + 1];
+    trajectory.qd.push_back({(b[0] - a[0]) * rate, (b[1] - a[1]) * rate, (b[2] - a[2]) * rate});
   }
   if (n > 0) trajectory.qd.push_back(JointArray{});
 }

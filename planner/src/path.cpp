@@ -17,6 +17,13 @@ PathPoint PathPiece::at(double local_s) const noexcept {
   return {a + radius * (c * e1 + s * e2), -s * e1 + c * e2, -(c * e1 + s * e2) / radius};
 }
 
+Vec3 PathPiece::point_at(double local_s) const noexcept {
+  local_s = std::clamp(local_s, 0.0, length);
+  if (kind == Kind::line) return a + dir * local_s;
+  const double phi = local_s / radius;
+  return a + radius * (std::cos(phi) * e1 + std::sin(phi) * e2);
+}
+
 void Path::add_line(const Vec3& from, const Vec3& to, double speed_limit, int leg, bool stop_at_end) {
   const double len = (to - from).norm();
   if (len < kMinPieceM) {

@@ -162,9 +162,9 @@ Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& 
       const double r = T - t;
       sigma = 1.0 - 0.5 * acc * r * r;
     }
-    JointArray q{};
-    for (std::size_t i = 0; i < 3; ++i) q[i] = from[i] + (to[i] - from[i]) * sigma;
-    trajectory.q.push_back(q);
+    // Built in place, as in finish().
+    trajectory.q.push_back({from[0] + (to[0] - from[0]) * sigma, from[1] + (to[1] - from[1]) * sigma,
+                            from[2] + (to[2] - from[2]) * sigma});
     trajectory.x.push_back(tool_at(sigma));
   }
   finish(trajectory);

@@ -67,8 +67,8 @@ Side side_at(const GridInput& in, const PathPiece& piece, double local_s, Vec3& 
 // accelerations turn with the curvature vector: a station at least every kArcStepRad of turn
 // keeps the constraints between them. Where two pieces meet, the interval on either side
 // must suit both pieces' constraints at once, which slows the path over that interval: the
-// steps grow from kEdgeStepM at either end by half each time up to the piece's step, so that
-// the slowing is as short as on a grid of kEdgeStepM throughout, at a tenth of its points.
+// steps grow by half from kEdgeStepM at either end up to the piece's step, so that the slowing is
+// as short as on a grid of kEdgeStepM throughout, at a fraction of its points.
 void piece_stations(const GridInput& in, const PathPiece& piece, std::vector<double>& out) {
   const double length = piece.length;
   const double step = piece.kind == PathPiece::Kind::arc

@@ -204,10 +204,14 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
     out.joints_[k] = {{g0.q, m0, 3.0 * dq - 2.0 * m0 - m1, m0 + m1 - 2.0 * dq}};
     out.per_length_[k] = h > 0.0 ? 1.0 / h : 0.0;
   }
+  out.v_.resize(n > 0 ? n - 1 : 0);
+  out.u_.resize(n > 0 ? n - 1 : 0);
   for (std::size_t k = 0; k + 1 < n; ++k) {
     const double ds = out.s_[k + 1] - out.s_[k];
     const double v = std::sqrt(out.x_[k]) + std::sqrt(out.x_[k + 1]);
     out.t_[k + 1] = out.t_[k] + (v > 1e-12 ? 2.0 * ds / v : 0.0);
+    out.v_[k] = std::sqrt(out.x_[k]);
+    out.u_[k] = ds > 0.0 ? (out.x_[k + 1] - out.x_[k]) / (2.0 * ds) : 0.0;
   }
   return out;
 }

@@ -21,9 +21,8 @@ void TimedPath::state_at(double t, double& s, double& s_dot, std::size_t& hint) 
   while (k > 0 && t_[k] > t) --k;
   while (k + 2 < t_.size() && t_[k + 1] <= t) ++k;
   hint = k;
-  const double ds = s_[k + 1] - s_[k];
-  const double v0 = std::sqrt(x_[k]);
-  const double u = ds > 0.0 ? (x_[k + 1] - x_[k]) / (2.0 * ds) : 0.0;
+  const double v0 = v_[k];
+  const double u = u_[k];
   const double tau = t - t_[k];
   s = std::min(s_[k] + v0 * tau + 0.5 * u * tau * tau, s_[k + 1]);
   s_dot = std::max(0.0, v0 + u * tau);

@@ -9,14 +9,12 @@ void TimeScaler::sample(const Path& path, const TimedPath& timed, double period_
   out.period_s = period_s;
   const double duration = timed.duration_s();
   std::size_t hint = 0, piece_hint = 0, joint_hint = 0;
-  JointArray q{};
   auto push = [&](double s) {
     piece_hint = path.piece_at(s, piece_hint);
     const PathPiece& piece = path.pieces()[piece_hint];
-    const Vec3 p = piece.at(s - piece.s0).p;
-    timed.joints_at(s, joint_hint, q);  // reachability was checked on the grid
-    out.q.push_back(q);
-    out.x.push_back(p);
+    out.x.push_back(piece.point_at(s - piece.s0));
+    // Written in place (a local array copied in waited on its stores).
+    timed.joints_at(s, joint_hint, out.q.emplace_back());  // reachability was checked on the grid
   };
   if (duration > t0 && period_s > 0.0) {
     const auto expected = out.q.size() + static_cast<std::size_t>((duration - t0) / period_s) + 2;

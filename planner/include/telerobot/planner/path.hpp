@@ -31,6 +31,8 @@ struct PathPiece {
   int leg = 0;               // index of the waypoint leg (0 = first waypoint to second)
 
   PathPoint at(double local_s) const noexcept;
+  // at(local_s).p alone, for sampling.
+  Vec3 point_at(double local_s) const noexcept;
 };
 
 class Path {

@@ -45,6 +45,8 @@ class TimedPath {
  private:
   friend class TimeScaler;
   std::vector<double> s_, x_, t_;  // x = s_dot^2
+  // On every interval: the speed at its start and its constant path acceleration.
+  std::vector<double> v_, u_;
   // On every grid interval k, the joints' cubic in tau = (s - s_[k]) / its length:
   // q = c[0] + tau (c[1] + tau (c[2] + tau c[3])); and 1 / its length.
   struct JointCubic {
