@@ -73,15 +73,16 @@ test('the lock is checked again when a planned motion starts: lost while plannin
   await waitIdle();
   const before = (await api(s, 'GET', '/api/v1/motions', { token: TOKENS.observer })).json.motions.length;
   assert.equal((await api(s, 'POST', '/api/v1/lock', { token: TOKENS.alice, body: { lease_s: 60 } })).status, 200);
-  // Bob's heavy plan keeps the planner busy; alice's motion waits behind it.
-  const heavy = api(s, 'POST', '/api/v1/plans', { token: TOKENS.bob, body: heavyRequest(1000, 3) });
+  // Bob's three heavy plans keep the one planner thread busy (a few hundred ms each) well past
+  // the lock changing hands; alice's motion waits behind them in the queue (4 places).
+  const heavies = [3, 4, 5].map((k) => api(s, 'POST', '/api/v1/plans', { token: TOKENS.bob, body: heavyRequest(1000, k) }));
   await sleep(100);
   const motion = api(s, 'POST', '/api/v1/motions', { token: TOKENS.alice, body: { mode: 'high', waypoints: PAPER_PATH, velocity: 0.05 } });
   await sleep(100);
   assert.equal((await api(s, 'DELETE', '/api/v1/lock', { token: TOKENS.alice })).status, 200);
   assert.equal((await api(s, 'POST', '/api/v1/lock', { token: TOKENS.bob, body: { lease_s: 60 } })).status, 200);
-  const [h, m] = await Promise.all([heavy, motion]);
-  assert.equal(h.status, 200);
+  const [m, ...hs] = await Promise.all([motion, ...heavies]);
+  for (const h of hs) assert.equal(h.status, 200);
   assert.equal(m.status, 409, m.body);
   assert.equal(m.json.error.code, 'lock_held');
   const after = (await api(s, 'GET', '/api/v1/motions', { token: TOKENS.observer })).json.motions.length;

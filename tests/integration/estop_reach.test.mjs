@@ -46,7 +46,7 @@ test('E-STOP within 250 ms after failed logins, with 150 idle connections, durin
   }
   await Promise.all(idle.map((c) => once(c, 'connect').catch(() => {})));
 
-  // Three heavy plans (about a second each), one from each operator identity.
+  // Three heavy plans (a few hundred ms each), one from each operator identity.
   const plans = [TOKENS.operator, TOKENS.alice, TOKENS.bob].map((token, k) => {
     const t0 = Date.now();
     return api(s, 'POST', '/api/v1/plans', { token, body: heavyRequest(1000, k + 1), timeoutMs: 120000 })

@@ -200,7 +200,7 @@ export function memoryOf(pid) {
 }
 
 // A reachable high-level request of `n` waypoints near the paper's workspace (seeded): with
-// 1000 waypoints it takes the planner about a second.
+// 1000 waypoints it takes the planner a few hundred ms (about a second before stop 17).
 export function heavyRequest(n = 1000, seed = 1, velocity = 0.2) {
   let x = seed;
   const rnd = () => { x = (x * 1103515245 + 12345) % 2147483648; return x / 2147483648; };
