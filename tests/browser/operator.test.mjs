@@ -350,7 +350,8 @@ it('an observer sees the running motion\'s path and progress, also when it opens
   const early = await open(OBSERVER_TOKEN);
   const o1 = early.page;
   assert.equal(await o1.locator(tid('view-3d')).getAttribute('data-waypoints'), '0', 'no observer-side default waypoints');
-  await import_request(op, { ...SHORT_MOTION, velocity: 0.025 });
+  // Slow enough that a page opened at 15 % still finds it running on a loaded machine.
+  await import_request(op, { ...SHORT_MOTION, velocity: 0.015 });
   await op.locator(tid('execute-button')).click();
   await o1.locator(`${tid('view-3d')}[data-path-source=running]`).waitFor({ timeout: 10000 });
   const id = await o1.locator(tid('view-3d')).getAttribute('data-path-motion');
@@ -363,7 +364,7 @@ it('an observer sees the running motion\'s path and progress, also when it opens
 
   const late = await open(OBSERVER_TOKEN);
   const o2 = late.page;
-  await o2.locator(`${tid('view-3d')}[data-path-source=running][data-path-motion="${id}"]`).waitFor({ timeout: 5000 });
+  await o2.locator(`${tid('view-3d')}[data-path-source=running][data-path-motion="${id}"]`).waitFor({ timeout: 10000 });
   await o2.waitForFunction(() => document.querySelector('[data-testid=motion-progress]').value > 0.3, null, { timeout: 15000 });
   const p1 = await o1.locator(tid('motion-progress')).evaluate((e) => e.value);
   const p2 = await o2.locator(tid('motion-progress')).evaluate((e) => e.value);
