@@ -119,14 +119,17 @@ Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& 
   // The tool moves at |J(q(sigma)) dq| sigma_dot: bound its largest value along the move (on
   // a fine grid of sigma, with a margin for between the grid points) by the speed asked for.
   // The grid's points and rates also give the tool's point at every sample: a cubic Hermite
-  // in sigma through forward kinematics and J dq (off it by about 1e-11 m), where three sines
-  // and cosines per sample were a quarter of planning the paper's path.
+  // in sigma through forward kinematics and J dq, where three sines and cosines per sample
+  // were a quarter of planning the paper's path. Its error grows with the fourth power of the
+  // joints' step between grid points, so the grid has a point every 1/128 rad of the largest
+  // joint's travel (at most 2e-11 m off forward kinematics in test_planner, moves across whole ranges
+  // included).
   const Eigen::Vector3d dq(to[0] - from[0], to[1] - from[1], to[2] - from[2]);
-  constexpr int kGrid = 256;
-  std::vector<Vec3> knot_x(kGrid + 1), knot_dx(kGrid + 1);
+  const int grid = std::clamp(static_cast<int>(std::ceil(128.0 * dq.cwiseAbs().maxCoeff())), 64, 1024);
+  std::vector<Vec3> knot_x(static_cast<std::size_t>(grid) + 1), knot_dx(static_cast<std::size_t>(grid) + 1);
   double tool_per_sigma = 0.0;
-  for (int k = 0; k <= kGrid; ++k) {
-    const double sigma = static_cast<double>(k) / kGrid;
+  for (int k = 0; k <= grid; ++k) {
+    const double sigma = static_cast<double>(k) / grid;
     JointArray q{};
     for (std::size_t i = 0; i < 3; ++i) q[i] = from[i] + (to[i] - from[i]) * sigma;
     knot_x[static_cast<std::size_t>(k)] = kinematics.forward(q);
@@ -134,9 +137,9 @@ Trajectory plan_joint_move(const arm::Kinematics& kinematics, const JointArray& 
     tool_per_sigma = std::max(tool_per_sigma, knot_dx[static_cast<std::size_t>(k)].norm());
   }
   auto tool_at = [&](double sigma) {
-    const double g = std::clamp(sigma, 0.0, 1.0) * kGrid;
-    const auto j = static_cast<std::size_t>(std::min(static_cast<int>(g), kGrid - 1));
-    const double tau = g - static_cast<double>(j), h = 1.0 / kGrid;
+    const double g = std::clamp(sigma, 0.0, 1.0) * grid;
+    const auto j = static_cast<std::size_t>(std::min(static_cast<int>(g), grid - 1));
+    const double tau = g - static_cast<double>(j), h = 1.0 / grid;
     const double tau2 = tau * tau, tau3 = tau2 * tau;
     return Vec3((2.0 * tau3 - 3.0 * tau2 + 1.0) * knot_x[j] + (tau3 - 2.0 * tau2 + tau) * h * knot_dx[j] +
                 (3.0 * tau2 - 2.0 * tau3) * knot_x[j + 1] + (tau3 - tau2) * h * knot_dx[j + 1]);

@@ -194,7 +194,8 @@ TEST(JointMove, EverySamplesToolPointIsWhereItsJointsPutTheTool) {
     double worst_m = 0.0;
     for (std::size_t k = 0; k < t.q.size(); ++k)
       worst_m = std::max(worst_m, (kin.forward(t.q[k]) - t.x[k]).norm());
-    EXPECT_LT(worst_m, 1e-9);
+    if (std::getenv("TELEROBOT_VERBOSE")) std::printf("joint move: tool points off by %.3g m\n", worst_m);
+    EXPECT_LT(worst_m, 1e-10);  // at most 2e-11 when written
     EXPECT_EQ(t.x.front(), kin.forward(from));
     EXPECT_EQ(t.x.back(), kin.forward(t.q.back()));
   }
