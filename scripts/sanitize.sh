@@ -74,10 +74,10 @@ run() {  # kind
     done
   fi
   if [ "$kind" = asan ]; then
-    integration "$dir" routes bad_input motion stream records limits hostile estop_reach authz bounded network \
+    integration "$dir" routes bad_input motion stream stream_writes records limits hostile estop_reach authz bounded network \
       operator_motion || status=1
   else
-    integration "$dir" stream estop_reach authz || status=1
+    integration "$dir" stream stream_writes estop_reach authz || status=1
   fi
   return $status
 }

@@ -41,6 +41,7 @@ add_library(telerobot_server STATIC
   src/listener.cpp
   src/http_request.cpp
   src/http_session.cpp
+  src/cipher_sink.cpp
   src/websocket_session.cpp)
 add_library(telerobot::server ALIAS telerobot_server)
 telerobot_warnings(telerobot_server)

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <openssl/err.h>
 #include <openssl/ssl.h>
 
 #include <charconv>
@@ -44,10 +45,16 @@ void fail(beast::error_code ec, const char* what) {
 WebsocketSession::WebsocketSession(beast::ssl_stream<beast::tcp_stream>&& stream, ServerContext& ctx,
                                    Principal who, std::shared_ptr<ConnectionSlot> slot)
     : ws_(std::move(stream)),
+      ssl_(ws_.next_layer().native_handle()),
+      sink_(beast::get_lowest_layer(ws_).socket(), 8 * ctx.config.stream.send_buffer_limit_bytes,
+            [this](bool failed) { on_sink_sent(failed); }),
       ctx_(ctx),
       who_(std::move(who)),
       slot_(std::move(slot)),
-      id_(ctx.next_stream_id++) {}
+      id_(ctx.next_stream_id++) {
+  if (const auto* strand = beast::get_lowest_layer(ws_).socket().get_executor().target<Strand>())
+    strand_ = *strand;
+}
 
 WebsocketSession::~WebsocketSession() {
   finish();
@@ -66,7 +73,10 @@ void WebsocketSession::run(beast::http::request<beast::http::string_body> reques
   // Asio asks OpenSSL to free a connection's record buffers whenever they are empty, so a
   // stream that writes 100 records a second allocated and freed its 16 KB write buffer for
   // every one of them. A stream keeps them: 15-30 KB more per connection (scripts/bench-memory.sh).
-  SSL_clear_mode(ws_.next_layer().native_handle(), SSL_MODE_RELEASE_BUFFERS);
+  SSL_clear_mode(ssl_, SSL_MODE_RELEASE_BUFFERS);
+  // From here on the connection's records are sent by the sink (the handshake is done and the
+  // HTTP session has nothing unsent): the upgrade's answer first, then every message.
+  sink_.attach(ssl_, weak_from_this());
   if (ctx_.config.stream.socket_send_buffer_bytes > 0) {
     boost::system::error_code ec;
     beast::get_lowest_layer(ws_).socket().set_option(
@@ -164,9 +174,13 @@ void WebsocketSession::do_close_after_refusal(websocket::close_code code) {
 }
 
 void WebsocketSession::send_telemetry(std::shared_ptr<const std::string> samples) {
-  net::post(ws_.get_executor(), [self = shared_from_this(), s = std::move(samples)]() mutable {
+  auto deliver = [self = shared_from_this(), s = std::move(samples)]() mutable {
     self->enqueue(Outgoing{true, std::move(s)});
-  });
+  };
+  if (strand_)
+    net::post(*strand_, std::move(deliver));
+  else
+    net::post(ws_.get_executor(), std::move(deliver));
 }
 
 void WebsocketSession::send_message(std::shared_ptr<const std::string> message) {
@@ -218,44 +232,118 @@ void WebsocketSession::enqueue(Outgoing item) {
 }
 
 void WebsocketSession::do_write() {
-  if (queue_.empty() || finished_) {
-    writing_ = false;
+  // Telemetry and `dropped` notices are written here and now through the sink, one after
+  // another; other messages (hello, replies, events, the last one before a close) through
+  // Beast, whose completion comes back here. The sink keeps what the socket did not take, and
+  // nothing more is written until it is sent (on_sink_sent): the queue is where a slow
+  // client's telemetry waits and is dropped.
+  while (true) {
+    if (queue_.empty() || finished_) {
+      writing_ = false;
+      return;
+    }
+    writing_ = true;
+    if (sink_.pending() > 0) return;  // on_sink_sent resumes
+    close_after_current_ = websocket::close_code::none;
+    Outgoing& front = queue_.front();
+    const bool direct = front.telemetry && sink_.attached() && ws_.is_open();
+    std::array<net::const_buffer, 3> buffers{};
+    if (front.telemetry && dropped_ > 0) {
+      notice_ = "{\"type\":\"dropped\",\"count\":" + std::to_string(dropped_) + "}";
+      dropped_ = 0;
+      if (direct) {
+        if (!write_direct(notice_, {}, {})) return;
+        continue;
+      }
+      buffers[0] = net::buffer(notice_);
+    } else {
+      current_ = std::move(front.text);
+      if (front.telemetry) {
+        // Room for the longest seq (20 digits).
+        static_assert(kTelemetryPrefix.size() + 20 + kSamplesKey.size() <=
+                      std::tuple_size_v<decltype(prefix_)>);
+        char* p = prefix_.data();
+        std::memcpy(p, kTelemetryPrefix.data(), kTelemetryPrefix.size());
+        p += kTelemetryPrefix.size();
+        p = std::to_chars(p, prefix_.data() + prefix_.size(), ++seq_).ptr;
+        std::memcpy(p, kSamplesKey.data(), kSamplesKey.size());
+        prefix_size_ = static_cast<std::size_t>(p + kSamplesKey.size() - prefix_.data());
+        buffers = {net::buffer(prefix_.data(), prefix_size_), net::buffer(*current_), net::buffer("}", 1)};
+        queued_bytes_ -= current_->size() + kTelemetryOverheadBytes;
+      } else {
+        buffers[0] = net::buffer(*current_);
+        queued_bytes_ -= current_->size();
+      }
+      close_after_current_ = front.close_after;
+      queue_.pop_front();
+      if (direct) {
+        const bool ok = write_direct({prefix_.data(), prefix_size_}, *current_, "}");
+        current_.reset();  // the hub's text is not held past its write
+        if (!ok) return;
+        continue;
+      }
+    }
+    beast_writing_ = true;
+    ws_.async_write(
+        buffers, [self = shared_from_this()](beast::error_code ec, std::size_t n) { self->on_write(ec, n); });
     return;
   }
-  writing_ = true;
-  close_after_current_ = websocket::close_code::none;
-  Outgoing& front = queue_.front();
-  std::array<net::const_buffer, 3> buffers{};
-  if (front.telemetry && dropped_ > 0) {
-    notice_ = "{\"type\":\"dropped\",\"count\":" + std::to_string(dropped_) + "}";
-    dropped_ = 0;
-    buffers[0] = net::buffer(notice_);
+}
+
+bool WebsocketSession::write_direct(std::string_view prefix, std::string_view body, std::string_view suffix) {
+  // One unmasked text frame (RFC 6455 5.2): FIN and opcode 1, then the payload length in 7,
+  // 7+16 or 7+64 bits. Beast is not writing (writing_ covers its writes of our messages, and its
+  // own pongs and close frames are single records), so the frame goes out whole between records.
+  const std::size_t length = prefix.size() + body.size() + suffix.size();
+  frame_.clear();
+  frame_.push_back(static_cast<char>(0x81));
+  if (length < 126) {
+    frame_.push_back(static_cast<char>(length));
+  } else if (length <= 0xffff) {
+    frame_.push_back(static_cast<char>(126));
+    frame_.push_back(static_cast<char>(length >> 8));
+    frame_.push_back(static_cast<char>(length & 0xff));
   } else {
-    current_ = std::move(front.text);
-    if (front.telemetry) {
-      // Room for the longest seq (20 digits).
-      static_assert(kTelemetryPrefix.size() + 20 + kSamplesKey.size() <=
-                    std::tuple_size_v<decltype(prefix_)>);
-      char* p = prefix_.data();
-      std::memcpy(p, kTelemetryPrefix.data(), kTelemetryPrefix.size());
-      p += kTelemetryPrefix.size();
-      p = std::to_chars(p, prefix_.data() + prefix_.size(), ++seq_).ptr;
-      std::memcpy(p, kSamplesKey.data(), kSamplesKey.size());
-      prefix_size_ = static_cast<std::size_t>(p + kSamplesKey.size() - prefix_.data());
-      buffers = {net::buffer(prefix_.data(), prefix_size_), net::buffer(*current_), net::buffer("}", 1)};
-      queued_bytes_ -= current_->size() + kTelemetryOverheadBytes;
-    } else {
-      buffers[0] = net::buffer(*current_);
-      queued_bytes_ -= current_->size();
-    }
-    close_after_current_ = front.close_after;
-    queue_.pop_front();
+    frame_.push_back(static_cast<char>(127));
+    for (int shift = 56; shift >= 0; shift -= 8)
+      frame_.push_back(static_cast<char>((length >> shift) & 0xff));
   }
-  ws_.async_write(
-      buffers, [self = shared_from_this()](beast::error_code ec, std::size_t n) { self->on_write(ec, n); });
+  frame_.append(prefix).append(body).append(suffix);
+  for (std::size_t done = 0; done < frame_.size();) {
+    std::size_t n = 0;
+    // Several records when the frame is over 16 KB: SSL_MODE_ENABLE_PARTIAL_WRITE (Asio's) returns after
+    // each.
+    if (SSL_write_ex(ssl_, frame_.data() + done, frame_.size() - done, &n) != 1 || n == 0) {
+      ERR_clear_error();  // the thread's error queue serves every connection on it
+      spdlog::debug("stream {}: write failed, closing", id_);
+      beast::get_lowest_layer(ws_).cancel();
+      writing_ = false;
+      finish();
+      return false;
+    }
+    done += n;
+  }
+  ++ctx_.metrics.ws_messages_sent;
+  ctx_.metrics.ws_bytes_sent += frame_.size();
+  if (frame_.capacity() > (64u << 10)) std::string().swap(frame_);  // not kept after a large message
+  return true;
+}
+
+void WebsocketSession::on_sink_sent(bool failed) {
+  if (failed) {
+    if (finished_) return;
+    spdlog::debug("stream {}: sending failed, closing", id_);
+    beast::get_lowest_layer(ws_).cancel();
+    writing_ = false;
+    return finish();
+  }
+  // Beast's own write may be waiting on its completion (writing_ with Beast's op in flight):
+  // only a sink backlog left over from a direct write resumes the queue here.
+  if (writing_ && !beast_writing_) do_write();
 }
 
 void WebsocketSession::on_write(beast::error_code ec, std::size_t bytes) {
+  beast_writing_ = false;
   if (ec) {
     fail(ec, "websocket write");
     writing_ = false;
@@ -274,6 +362,9 @@ void WebsocketSession::on_write(beast::error_code ec, std::size_t bytes) {
 void WebsocketSession::finish() {
   if (finished_) return;
   finished_ = true;
+  // Bytes the client has not read are not waited for: the sink's wait (which holds this
+  // session, its socket and up to 8 send-buffer limits of records) ends now.
+  if (sink_.pending() > 0) beast::get_lowest_layer(ws_).cancel();
   queue_.clear();
   queued_bytes_ = 0;
   if (!joined_) return;

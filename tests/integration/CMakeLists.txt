@@ -13,7 +13,7 @@ add_test(NAME integration_npm_deps
 set_tests_properties(integration_npm_deps PROPERTIES FIXTURES_SETUP telerobot_npm LABELS integration)
 
 # mqtt (issue 10) starts its own mosquitto (Debian's) on a free loopback port.
-foreach(suite routes bad_input motion stream records limits hostile estop_reach authz bounded network operator_motion mqtt load
+foreach(suite routes bad_input motion stream stream_writes records limits hostile estop_reach authz bounded network operator_motion mqtt load
     bench_latency)
   add_test(NAME integration_${suite}
     COMMAND ${TELEROBOT_NODE_EXE} --test ${CMAKE_CURRENT_SOURCE_DIR}/${suite}.test.mjs

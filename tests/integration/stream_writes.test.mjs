@@ -1,0 +1,107 @@
+// How the stream's messages reach the wire (issue 9): telemetry is written straight into the
+// connection's TLS records (server/src/cipher_sink.cpp), Beast's own frames (pongs) and the
+// other messages through Beast, all in one order. These check what a client would see go
+// wrong if that order broke: a frame cut by another, a record out of sequence (the client's
+// TLS fails), a pong lost; and that a client which stops reading cannot pile up memory.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { startServer, api, openStream, TOKENS, sleep, memoryOf } from './lib/server.mjs';
+
+let s;
+// 0.1 s flush windows: at the full rate a message carries 100 samples, about 25 KB, more
+// than one TLS record (16 KB).
+before(async () => { s = await startServer({ config: { stream: { flush_interval_s: 0.1 } } }); });
+after(async () => { assert.equal(await s.stop(), 0); });
+
+const telemetry = (c) => c.messages.filter((m) => m.type === 'telemetry');
+
+function continuity(msgs) {
+  let seqGaps = 0; let cycleGaps = 0;
+  for (let i = 0; i < msgs.length; i++) {
+    if (i > 0 && msgs[i].seq !== msgs[i - 1].seq + 1) seqGaps++;
+    for (let k = 0; k < msgs[i].samples.length; k++) {
+      const prev = k > 0 ? msgs[i].samples[k - 1] : (i > 0 ? msgs[i - 1].samples.at(-1) : null);
+      if (prev && msgs[i].samples[k].cycle !== prev.cycle + 1) cycleGaps++;
+    }
+  }
+  return { seqGaps, cycleGaps };
+}
+
+async function streamsOpen() {
+  const m = await api(s, 'GET', '/metrics', { token: TOKENS.observer });
+  return Number(m.body.match(/^telerobot_streams_open (\d+)$/m)[1]);
+}
+
+test('telemetry of several TLS records each, with pongs answered between them, arrives whole and in order', async () => {
+  const c = openStream(s, { token: TOKENS.observer });
+  const sizes = [];
+  const pongs = [];
+  let error = null;
+  c.ws.on('message', (d) => sizes.push(d.length));
+  c.ws.on('pong', (d) => pongs.push(d.toString()));
+  c.ws.on('error', (e) => { error = e; });
+  await c.opened;
+  c.send({ type: 'subscribe', rate_hz: 1000 });
+  await c.waitFor((m) => m.type === 'subscribed');
+  await sleep(300);
+  const start = telemetry(c).length;
+  // 300 pings over 3 s: Beast answers each while telemetry is being written.
+  for (let i = 0; i < 300; i++) {
+    c.ws.ping(`ping ${i}`);
+    if (i % 10 === 9) await sleep(100);
+  }
+  await sleep(500);
+  const msgs = telemetry(c).slice(start);
+  const big = sizes.filter((n) => n > 16384).length;
+  const f = continuity(msgs);
+  console.log(`${msgs.length} telemetry messages (${big} over 16 KB, largest ${Math.max(...sizes)} B), seq gaps ${f.seqGaps}, cycle gaps ${f.cycleGaps}; ${pongs.length} pongs`);
+  assert.equal(error, null, `the client's TLS or WebSocket layer failed: ${error}`);
+  assert.equal(c.ws.readyState, c.ws.OPEN);
+  assert.ok(msgs.length >= 25, `about 10 messages a second for 3.5 s, got ${msgs.length}`);
+  assert.ok(big >= msgs.length - 2, `the messages are over one record: ${big} of ${msgs.length}`);
+  assert.equal(f.seqGaps, 0);
+  assert.equal(f.cycleGaps, 0);
+  assert.deepEqual(pongs, Array.from({ length: 300 }, (_, i) => `ping ${i}`), 'every ping answered once, in order');
+  c.close();
+});
+
+test('a client that stops reading and floods pings is closed once its pongs pile up; a fast observer keeps every message', async () => {
+  const fast = openStream(s, { token: TOKENS.observer });
+  const flood = openStream(s, { token: TOKENS.observer });
+  await Promise.all([fast.opened, flood.opened]);
+  flood.ws.on('error', () => {});  // its writes fail once the server has closed it
+  fast.send({ type: 'subscribe', rate_hz: 1000 });
+  await fast.waitFor((m) => m.type === 'subscribed');
+  await sleep(300);
+  const before = await streamsOpen();
+  const fastStart = telemetry(fast).length;
+  const closed = new Promise((resolve) => flood.ws.once('close', resolve));
+  flood.ws._socket.pause();  // reads nothing from here on: its pongs stay with the server
+  const payload = Buffer.alloc(125, 0x61);
+  let sent = 0;
+  let now = before;
+  const deadline = Date.now() + 30000;
+  // Up to 40 MB of pings, a few MB at a time, until the server has closed the stream.
+  while (Date.now() < deadline && now >= before && sent < 300000) {
+    for (let i = 0; i < 20000 && flood.ws.readyState === flood.ws.OPEN; i++) flood.ws.ping(payload);
+    sent += 20000;
+    await sleep(500);
+    now = await streamsOpen();
+  }
+  const rss = memoryOf(s.proc.pid);
+  // What the server sent before it gave up can still be read; then the connection ends (the
+  // server holds nothing of it any more: its socket is closed).
+  flood.ws._socket.resume();
+  const ended = await Promise.race([closed.then(() => true), sleep(10000).then(() => false)]);
+  const f = continuity(telemetry(fast).slice(fastStart));
+  console.log(`streams open ${before} -> ${now} after ${sent} pings; the flooding client saw its connection end: ${ended}; fast observer: seq gaps ${f.seqGaps}, cycle gaps ${f.cycleGaps}; server RSS ${JSON.stringify(rss)}`);
+  assert.equal(now, before - 1, 'the flooding client\'s stream was closed');
+  assert.ok(ended, 'the flooding client sees its connection end');
+  assert.equal(f.seqGaps, 0);
+  assert.equal(f.cycleGaps, 0);
+  assert.ok(!fast.messages.some((m) => m.type === 'dropped'));
+  assert.equal(fast.ws.readyState, fast.ws.OPEN);
+  const health = await api(s, 'GET', '/api/v1/health');
+  assert.equal(health.status, 200);
+  fast.close();
+});
