@@ -77,6 +77,12 @@ void WebsocketSession::run(beast::http::request<beast::http::string_body> reques
   // From here on the connection's records are sent by the sink (the handshake is done and the
   // HTTP session has nothing unsent): the upgrade's answer first, then every message.
   sink_.attach(ssl_, weak_from_this());
+  {
+    // Telemetry, events and estop answers go out when written: Nagle's algorithm would hold a
+    // message while the previous one's ACK (delayed by the client up to 40 ms) is outstanding.
+    boost::system::error_code ec;
+    beast::get_lowest_layer(ws_).socket().set_option(net::ip::tcp::no_delay(true), ec);
+  }
   if (ctx_.config.stream.socket_send_buffer_bytes > 0) {
     boost::system::error_code ec;
     beast::get_lowest_layer(ws_).socket().set_option(
