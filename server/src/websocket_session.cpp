@@ -52,12 +52,15 @@ WebsocketSession::WebsocketSession(beast::ssl_stream<beast::tcp_stream>&& stream
       who_(std::move(who)),
       slot_(std::move(slot)),
       id_(ctx.next_stream_id++) {
+  // The connection stays open as a stream after its HTTP session has handed it over.
+  ++ctx_.metrics.connections_open;
   if (const auto* strand = beast::get_lowest_layer(ws_).socket().get_executor().target<Strand>())
     strand_ = *strand;
 }
 
 WebsocketSession::~WebsocketSession() {
   finish();
+  --ctx_.metrics.connections_open;
 }
 
 void WebsocketSession::run(beast::http::request<beast::http::string_body> request) {

@@ -27,9 +27,11 @@ function continuity(msgs) {
   return { seqGaps, cycleGaps };
 }
 
-async function streamsOpen() {
+// Open streams, and open connections (the one asking included).
+async function open() {
   const m = await api(s, 'GET', '/metrics', { token: TOKENS.observer });
-  return Number(m.body.match(/^telerobot_streams_open (\d+)$/m)[1]);
+  const gauge = (name) => Number(m.body.match(new RegExp(`^${name} (\\d+)$`, 'm'))[1]);
+  return { streams: gauge('telerobot_streams_open'), connections: gauge('telerobot_connections_open') };
 }
 
 test('telemetry of several TLS records each, with pongs answered between them, arrives whole and in order', async () => {
@@ -73,29 +75,31 @@ test('a client that stops reading and floods pings is closed once its pongs pile
   fast.send({ type: 'subscribe', rate_hz: 1000 });
   await fast.waitFor((m) => m.type === 'subscribed');
   await sleep(300);
-  const before = await streamsOpen();
+  const was = await open();
   const fastStart = telemetry(fast).length;
   const closed = new Promise((resolve) => flood.ws.once('close', resolve));
   flood.ws._socket.pause();  // reads nothing from here on: its pongs stay with the server
   const payload = Buffer.alloc(125, 0x61);
   let sent = 0;
-  let now = before;
+  let now = was;
   const deadline = Date.now() + 30000;
   // Up to 40 MB of pings, a few MB at a time, until the server has closed the stream.
-  while (Date.now() < deadline && now >= before && sent < 300000) {
+  while (Date.now() < deadline && now.streams >= was.streams && sent < 300000) {
     for (let i = 0; i < 20000 && flood.ws.readyState === flood.ws.OPEN; i++) flood.ws.ping(payload);
     sent += 20000;
     await sleep(500);
-    now = await streamsOpen();
+    now = await open();
   }
   const rss = memoryOf(s.proc.pid);
   // What the server sent before it gave up can still be read; then the connection ends (the
   // server holds nothing of it any more: its socket is closed).
   flood.ws._socket.resume();
   const ended = await Promise.race([closed.then(() => true), sleep(10000).then(() => false)]);
+  const end = await open();
   const f = continuity(telemetry(fast).slice(fastStart));
-  console.log(`streams open ${before} -> ${now} after ${sent} pings; the flooding client saw its connection end: ${ended}; fast observer: seq gaps ${f.seqGaps}, cycle gaps ${f.cycleGaps}; server RSS ${JSON.stringify(rss)}`);
-  assert.equal(now, before - 1, 'the flooding client\'s stream was closed');
+  console.log(`streams open ${was.streams} -> ${now.streams}, connections ${was.connections} -> ${end.connections} after ${sent} pings; the flooding client saw its connection end: ${ended}; fast observer: seq gaps ${f.seqGaps}, cycle gaps ${f.cycleGaps}; server RSS ${JSON.stringify(rss)}`);
+  assert.equal(now.streams, was.streams - 1, 'the flooding client\'s stream was closed');
+  assert.equal(end.connections, was.connections - 1, 'and the server holds nothing of its connection');
   assert.ok(ended, 'the flooding client sees its connection end');
   assert.equal(f.seqGaps, 0);
   assert.equal(f.cycleGaps, 0);
