@@ -320,8 +320,7 @@ bool WebsocketSession::write_direct(std::string_view prefix, std::string_view bo
   frame_.append(prefix).append(body).append(suffix);
   for (std::size_t done = 0; done < frame_.size();) {
     std::size_t n = 0;
-    // Several records when the frame is over 16 KB: SSL_MODE_ENABLE_PARTIAL_WRITE (Asio's) returns after
-    // each.
+    // A frame over 16 KB is several records: with Asio's partial-write mode each call writes one.
     if (SSL_write_ex(ssl_, frame_.data() + done, frame_.size() - done, &n) != 1 || n == 0) {
       ERR_clear_error();  // the thread's error queue serves every connection on it
       spdlog::debug("stream {}: write failed, closing", id_);
@@ -333,7 +332,7 @@ bool WebsocketSession::write_direct(std::string_view prefix, std::string_view bo
     done += n;
   }
   ++ctx_.metrics.ws_messages_sent;
-  ctx_.metrics.ws_bytes_sent += frame_.size();
+  ctx_.metrics.ws_bytes_sent += length;                             // payload bytes, as Beast counts them
   if (frame_.capacity() > (64u << 10)) std::string().swap(frame_);  // not kept after a large message
   return true;
 }
