@@ -2,6 +2,8 @@
 // One stream client: reads its messages, and writes telemetry and events through a
 // per-session queue with a send-buffer limit. When the client reads too slowly, queued
 // telemetry is dropped (oldest first) and the client is told with {"type":"dropped"}.
+// Telemetry is written straight into the connection's TLS records (CipherSink), everything
+// else through Beast; the sink sends both in the order OpenSSL made the records.
 #include <array>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/strand.hpp>
@@ -60,8 +62,8 @@ class WebsocketSession : public StreamClient, public std::enable_shared_from_thi
   void finish();
 
   Stream ws_;
-  // The connection's strand as its concrete type (the listener accepts on one): a post to it
-  // skips any_io_executor's type erasure, which was a tenth of a telemetry message's cost.
+  // The connection's strand as its concrete type (the listener accepts on one): the hub's post
+  // of every telemetry message skips any_io_executor's copies and property lookups.
   using Strand = boost::asio::strand<boost::asio::io_context::executor_type>;
   std::optional<Strand> strand_;  // empty if ws_'s executor is not such a strand
   SSL* ssl_;
