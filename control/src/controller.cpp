@@ -246,10 +246,9 @@ void Controller::stop() {
 }
 
 void Controller::estop() noexcept {
-  // The estop line is an atomic in the FIFOs: raising it needs no lock, and the pump marks
-  // the running motion as stopped by it.
-  impl_->local.fifos->estop_arrival_ns.store(monotonic_ns(), std::memory_order_relaxed);
-  impl_->local.fifos->estop_requests.fetch_add(1, std::memory_order_release);
+  // The estop line is an atomic in the FIFOs: raising it needs no lock, it wakes the loop to
+  // zero the servo commands at once, and the pump marks the running motion as stopped by it.
+  rt::raise_estop(*impl_->local.fifos, monotonic_ns());
 }
 
 void Controller::reset() {
@@ -321,6 +320,7 @@ LoopMetrics Controller::metrics() const {
   fill(s.estop_to_cycle, m.estop_to_cycle_us);
   m.increment_to_cycle_samples = s.increment_to_cycle.count();
   m.estop_to_cycle_samples = s.estop_to_cycle.count();
+  m.estops_between_cycles = s.estops_between_cycles.load(std::memory_order_relaxed);
   return m;
 }
 

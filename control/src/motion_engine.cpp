@@ -134,7 +134,7 @@ void MotionEngine::stop(const std::string& reason) {
 }
 
 void MotionEngine::estop() {
-  fifos_.estop_requests.fetch_add(1, std::memory_order_release);
+  rt::raise_estop(fifos_, 0);
   note_estop();
 }
 

@@ -145,8 +145,53 @@ void SimulatedArm::write_dac(const rt::DacArray& codes) noexcept {
 
 void SimulatedArm::advance(double period_s) noexcept {
   if (!(period_s > 0.0)) return;
+  const long steps = std::max(1L, std::lround(period_s / model_->opt.timestep));
+  PeriodStart& s = period_start_;
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    s.qpos[i] = data_->qpos[i];
+    s.qvel[i] = data_->qvel[i];
+    s.qacc_warmstart[i] = data_->qacc_warmstart[i];
+  }
+  s.time = data_->time;
+  s.velocity_command = velocity_command_;
+  s.amp_integral = amp_integral_;
+  s.substeps_since_command = substeps_since_command_;
+  s.command_lost = command_lost_;
+  s.command_timeouts = command_timeouts_;
+  s.steps = steps;
+  integrate(steps);
+}
+
+void SimulatedArm::write_dac_now(const rt::DacArray& codes, double since_period_s) noexcept {
+  PeriodStart& s = period_start_;
+  const double before_steps = std::ceil(since_period_s / model_->opt.timestep - 1e-9);
+  if (s.steps == 0 || !(before_steps < static_cast<double>(s.steps))) {
+    // No period to integrate again, or its last substep began before: from the next advance().
+    s.steps = 0;
+    write_dac(codes);
+    return;
+  }
+  const long before = before_steps > 0.0 ? static_cast<long>(before_steps) : 0;
+  for (std::size_t i = 0; i < kJoints; ++i) {
+    data_->qpos[i] = s.qpos[i];
+    data_->qvel[i] = s.qvel[i];
+    data_->qacc_warmstart[i] = s.qacc_warmstart[i];
+  }
+  data_->time = s.time;
+  velocity_command_ = s.velocity_command;
+  amp_integral_ = s.amp_integral;
+  substeps_since_command_ = s.substeps_since_command;
+  command_lost_ = s.command_lost;
+  command_timeouts_ = s.command_timeouts;
+  const long steps = s.steps;
+  s.steps = 0;
+  integrate(before);
+  write_dac(codes);
+  integrate(steps - before);
+}
+
+void SimulatedArm::integrate(long steps) noexcept {
   const double dt_s = model_->opt.timestep;
-  const long steps = std::max(1L, std::lround(period_s / dt_s));
   for (long step = 0; step < steps; ++step) {
     if (!command_lost_ && substeps_since_command_++ >= command_timeout_substeps_) {
       // What a drive does on command loss: a zero velocity command, which its velocity loop
@@ -220,6 +265,7 @@ void SimulatedArm::set_position(const JointArray& q) {
     data_->ctrl[i] = torque_[i];
   }
   mj_forward(model_, data_);
+  period_start_.steps = 0;  // a new state: no period to integrate again
 }
 
 }  // namespace telerobot::plant

@@ -1,9 +1,11 @@
 #include "telerobot/rt/rt_thread.hpp"
 
 #include <fcntl.h>
+#include <linux/futex.h>
 #include <malloc.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -44,7 +46,20 @@ void prefault_stack() noexcept {
 
 thread_local bool t_in_loop = false;
 
+// The estop line is a futex word: the periodic thread sleeps on it to its next period.
+static_assert(sizeof(std::atomic<uint32_t>) == sizeof(uint32_t) &&
+              std::atomic<uint32_t>::is_always_lock_free);
+uint32_t* futex_word(const std::atomic<uint32_t>& line) noexcept {
+  return reinterpret_cast<uint32_t*>(const_cast<std::atomic<uint32_t>*>(&line));
+}
+
 }  // namespace
+
+void raise_estop(LoopFifos& fifos, int64_t arrival_ns) noexcept {
+  fifos.estop_arrival_ns.store(arrival_ns, std::memory_order_relaxed);
+  fifos.estop_requests.fetch_add(1, std::memory_order_release);
+  syscall(SYS_futex, futex_word(fifos.estop_requests), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
+}
 
 bool in_loop_thread() noexcept {
   return t_in_loop;
@@ -153,14 +168,37 @@ void* RtThread::entry(void* self) noexcept {
   return nullptr;
 }
 
+void RtThread::sleep_until(int64_t deadline_ns) noexcept {
+  const timespec deadline = to_timespec(deadline_ns);
+  for (;;) {
+    // An estop raised since the loop last looked is acted on now, while the period lasts;
+    // once it is over, the cycle about to run acts on it first.
+    const uint32_t seen = loop_.estops_seen();
+    if (loop_.estop_line().load(std::memory_order_acquire) != seen) {
+      const int64_t now = now_ns();
+      if (now >= deadline_ns) return;
+      const double since_period_s = static_cast<double>(now - (deadline_ns - period_ns_)) / kNsPerS;
+      if (const int64_t arrival = loop_.estop_between_cycles(since_period_s); arrival > 0) {
+        stats_.estop_to_cycle.add(now_ns() - arrival);
+      }
+      stats_.estops_between_cycles.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    // Sleeps to the absolute deadline (CLOCK_MONOTONIC) unless the line moves from `seen`:
+    // woken by raise_estop(), or at once when it moved before the call.
+    const long rc = syscall(SYS_futex, futex_word(loop_.estop_line()), FUTEX_WAIT_BITSET_PRIVATE, seen,
+                            &deadline, nullptr, FUTEX_BITSET_MATCH_ANY);
+    if (rc != 0 && errno == ETIMEDOUT) return;
+    // Woken, the line moved, a signal, or spuriously: look again (the deadline holds).
+  }
+}
+
 void RtThread::run() noexcept {
   int64_t next = now_ns() + period_ns_;
   int32_t previous_compute = 0;
   mark_loop_thread(true);
   while (!stop_requested_.load(std::memory_order_relaxed)) {
-    const timespec deadline = to_timespec(next);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr) == EINTR) {
-    }
+    sleep_until(next);
     const int64_t woke = now_ns();
     const int64_t latency = woke - next;
     CycleTiming timing;

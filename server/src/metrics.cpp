@@ -89,11 +89,14 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   family(o, "telerobot_increment_to_cycle_samples_total", "counter", "Increments timed to the cycle.");
   o << "telerobot_increment_to_cycle_samples_total " << loop.increment_to_cycle_samples << '\n';
   quantiles(o, "telerobot_estop_to_cycle_microseconds",
-            "From an estop request reaching the controller to the end of the cycle that zeroed the servo "
-            "commands, since start.",
+            "From an estop request reaching the controller to the servo commands zeroed (between "
+            "cycles while the loop sleeps, else by the end of the cycle that took it), since start.",
             loop.estop_to_cycle_us);
   family(o, "telerobot_estop_to_cycle_samples_total", "counter", "Estops timed to the cycle.");
   o << "telerobot_estop_to_cycle_samples_total " << loop.estop_to_cycle_samples << '\n';
+  family(o, "telerobot_estops_between_cycles_total", "counter",
+         "Estops acted on at once while the loop slept, not at its next period.");
+  o << "telerobot_estops_between_cycles_total " << loop.estops_between_cycles << '\n';
 
   family(o, "telerobot_connections_open", "gauge", "Open TCP connections.");
   o << "telerobot_connections_open " << connections_open.load() << '\n';

@@ -24,4 +24,8 @@ test('the latency benchmark times every increment and estop it sends, and prints
     assert.ok(q.max < 1e6, `${key}.max: ${q.max} µs`);
   }
   assert.equal(typeof out.loop.realtime_scheduling, 'boolean');
+  // An estop that comes while the loop sleeps (most of each period) zeroes the servo commands
+  // at once, not at the next period.
+  assert.ok(Number.isInteger(out.estops_between_cycles) && out.estops_between_cycles >= 1 &&
+    out.estops_between_cycles <= 6, `estops acted on between cycles: ${out.estops_between_cycles}`);
 });

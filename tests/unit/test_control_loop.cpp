@@ -2,10 +2,15 @@
 // streaming, controlled stop, estop, reset and faults.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <memory>
 #include <numbers>
+#include <thread>
 
 #include "telerobot/rt/control_loop.hpp"
+#include "telerobot/rt/rt_thread.hpp"
 
 using namespace telerobot::rt;
 
@@ -274,4 +279,91 @@ TEST(ControlLoop, SamplesLaterThanTheHoldEndTheMotionInAControlledStop) {
   rig.push_ramp(1, 100, 10, 0.5);
   for (int k = 0; k < 20; ++k) m = rig.cycle();
   EXPECT_EQ(m.mode, LoopMode::hold);
+}
+
+namespace {
+
+// The ideal servo, recording from the periodic thread what the test thread checks.
+class RecordingServo : public IdealServo {
+ public:
+  using IdealServo::IdealServo;
+  void advance(double period_s) noexcept override {
+    IdealServo::advance(period_s);
+    periods.fetch_add(1);
+  }
+  void write_dac_now(const DacArray& codes, double since_period_s) noexcept override {
+    write_dac(codes);
+    zero_now = codes == DacArray{0, 0, 0};
+    since_s = since_period_s;
+    periods_at_now = periods.load();
+    now_writes.fetch_add(1);
+  }
+  std::atomic<uint64_t> periods{0};
+  std::atomic<uint64_t> now_writes{0};
+  std::atomic<uint64_t> periods_at_now{0};
+  std::atomic<double> since_s{-1.0};
+  std::atomic<bool> zero_now{false};
+};
+
+}  // namespace
+
+// An estop that comes while the periodic thread sleeps to its next period is acted on at
+// once: the loop wakes, writes zero D/A codes between the two periods and is in estop, instead
+// of leaving the arm driven until that period (up to one period later). A long period makes
+// "before the next period" plain without timing anything.
+TEST(RtThread, AnEstopWhileTheLoopSleepsZeroesTheServoCommandsBeforeTheNextPeriod) {
+  LoopConfig config = test_config();
+  config.period_s = 0.25;
+  config.kp_per_s = {1, 1, 1};  // stable at this period (kp * period < 1)
+  config.ki_per_s2 = {0, 0, 0};
+  RecordingServo servo(config);
+  auto fifos = std::make_unique<LoopFifos>();
+  ControlLoop loop(config, servo, *fifos);
+  loop.initialise();
+  Setpoint s;
+  s.q = {0.0, 1.0, -1.5};
+  for (uint32_t k = 0; k < 40; ++k) {
+    s.q[0] += 0.01;
+    s.qd = {0.04, 0, 0};
+    s.motion_tag = 1;
+    s.index = k;
+    ASSERT_TRUE(fifos->input.push(s));
+  }
+  ASSERT_TRUE(fifos->command.push({CommandType::start, 1, 40, config.period_s}));
+  RtThreadOptions options;
+  options.priority = 0;
+  options.lock_memory = false;
+  options.cpu_dma_latency_us = -1;
+  RtThread thread(loop, config.period_s, options);
+  thread.start();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (servo.periods.load() < 3 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_GE(servo.periods.load(), 3u);
+  EXPECT_NE(servo.last_codes[0], 0);  // driven
+  // Just after a period began, a quarter of a second before the next.
+  const uint64_t period = servo.periods.load();
+  while (servo.periods.load() == period && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  const uint64_t raised_in = servo.periods.load();
+  struct timespec ts {};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  raise_estop(*fifos, ts.tv_sec * 1'000'000'000LL + ts.tv_nsec);
+  while (servo.now_writes.load() == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ASSERT_EQ(servo.now_writes.load(), 1u);
+  EXPECT_TRUE(servo.zero_now.load());
+  EXPECT_EQ(servo.periods_at_now.load(), raised_in);  // no period passed in between
+  EXPECT_GE(servo.since_s.load(), 0.0);
+  EXPECT_LT(servo.since_s.load(), config.period_s);
+  EXPECT_EQ(thread.stats().estops_between_cycles.load(), 1u);
+  EXPECT_EQ(thread.stats().estop_to_cycle.count(), 1u);
+  // The next cycle stays in estop and does not act on it again.
+  while (servo.periods.load() < raised_in + 2 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  thread.stop();
+  EXPECT_EQ(loop.mode(), LoopMode::estop);
+  EXPECT_EQ(servo.last_codes, (DacArray{0, 0, 0}));
+  EXPECT_EQ(servo.now_writes.load(), 1u);
+  EXPECT_EQ(thread.stats().estop_to_cycle.count(), 1u);
 }

@@ -376,6 +376,60 @@ TEST_F(SimulatedArmTest, OnePeriodRunsTheConfiguredSubsteps) {
   EXPECT_EQ(whole.true_position(), before);
 }
 
+// An estop between two periods (ServoInterface::write_dac_now): the period already
+// integrated ahead is integrated again, the command changing at the first substep boundary at
+// or after the instant it came, exactly as an arm whose command changed at that substep.
+TEST_F(SimulatedArmTest, CommandBetweenPeriodsActsFromTheNextSubstepOfThePeriodItCameIn) {
+  const int substeps = config_.dynamics.physics_substeps;
+  ASSERT_GE(substeps, 2);
+  const rt::DacArray moving{6000, -5000, 7000};
+  const rt::DacArray zero{0, 0, 0};
+  for (int k = 0; k <= substeps; ++k) {
+    SimulatedArm now(plant_of(config_), config_.home);
+    SimulatedArm reference(plant_of(config_), config_.home);
+    drive(now, config_, moving, 0.2);
+    drive(reference, config_, moving, 0.2);
+    now.write_dac(moving);
+    now.advance(config_.control_period_s);
+    // Came 0.3 substep after substep k-1 began: substeps 0..k-1 keep the old command.
+    const double since = k == 0 ? 0.0 : (k - 1 + 0.3) * substep_s(config_);
+    now.write_dac_now(zero, since);
+    reference.write_dac(moving);
+    for (int s = 0; s < substeps; ++s) {
+      if (s == k) reference.write_dac(zero);
+      reference.advance(substep_s(config_));
+    }
+    EXPECT_EQ(now.true_position(), reference.true_position()) << "substep " << k;
+    EXPECT_EQ(now.true_velocity(), reference.true_velocity()) << "substep " << k;
+    EXPECT_EQ(now.velocity_command(), JointArray{}) << "substep " << k;
+    // Both go on the same: a second write in the period waits for the next one.
+    now.write_dac_now(zero, 0.0);
+    now.advance(config_.control_period_s);
+    reference.write_dac(zero);
+    reference.advance(config_.control_period_s);
+    EXPECT_EQ(now.true_position(), reference.true_position()) << "substep " << k;
+  }
+}
+
+TEST_F(SimulatedArmTest, CommandBetweenPeriodsAfterThePeriodEndedActsFromTheNextPeriod) {
+  SimulatedArm now(plant_of(config_), config_.home);
+  SimulatedArm reference(plant_of(config_), config_.home);
+  drive(now, config_, {6000, -5000, 7000}, 0.2);
+  drive(reference, config_, {6000, -5000, 7000}, 0.2);
+  const JointArray velocity = now.true_velocity();
+  now.write_dac_now({0, 0, 0}, 1.5 * config_.control_period_s);  // the loop is late
+  reference.write_dac({0, 0, 0});
+  EXPECT_EQ(now.true_velocity(), velocity);  // what is integrated stays
+  now.advance(config_.control_period_s);
+  reference.advance(config_.control_period_s);
+  EXPECT_EQ(now.true_position(), reference.true_position());
+  // A fresh arm has no period to integrate again.
+  SimulatedArm fresh(plant_of(config_), config_.home);
+  fresh.write_dac_now({3000, 0, 0}, 0.0);
+  EXPECT_EQ(fresh.true_position(), SimulatedArm(plant_of(config_), config_.home).true_position());
+  EXPECT_GT(fresh.velocity_command()[0], 0.0);
+}
+
 TEST_F(SimulatedArmTest, ReadWriteAndAdvanceDoNotAllocate) {
   ASSERT_TRUE(g_mujoco_hooks);
   SimulatedArm arm(plant_of(config_), config_.home);
@@ -389,6 +443,7 @@ TEST_F(SimulatedArmTest, ReadWriteAndAdvanceDoNotAllocate) {
     servo.read_counts(counts);
     servo.write_dac({static_cast<int32_t>(n * 7 % 30000), -9000, static_cast<int32_t>(32767 - n)});
     servo.advance(config_.control_period_s);
+    if (n % 100 == 0) servo.write_dac_now({0, 0, 0}, 0.4 * config_.control_period_s);
   }
   EXPECT_EQ(g_allocations.load(), before);
   EXPECT_EQ(arm.command_timeouts(), 0u);  // a write every period never times out

@@ -136,12 +136,14 @@ struct LoopMetrics {
   bool realtime_scheduling = false;  // SCHED_FIFO and mlockall took effect
   Percentiles wake_latency_us;       // over the recent window
   Percentiles compute_us;
-  // From a request's arrival at the controller to the end of the cycle that acted on it
-  // (an increment the arm was waiting for; an estop), since start.
+  // From a request's arrival at the controller to its D/A command (an increment the arm was
+  // waiting for: the end of the cycle that executed its first sample; an estop: its zero codes,
+  // between cycles or by the cycle that took it), since start.
   Percentiles increment_to_cycle_us;
   Percentiles estop_to_cycle_us;
   uint64_t increment_to_cycle_samples = 0;
   uint64_t estop_to_cycle_samples = 0;
+  uint64_t estops_between_cycles = 0;  // acted on while the loop slept, not at its next period
 };
 
 }  // namespace telerobot::control

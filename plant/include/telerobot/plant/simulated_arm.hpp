@@ -51,6 +51,13 @@ class SimulatedArm final : public rt::ServoInterface {
   // period counts exactly) and zeroes the command once they exceed the timeout.
   // @note real-time safe.
   void advance(double period_s) noexcept override;
+  // A command between two periods (an estop): the period advance() last integrated is
+  // integrated again from its start, the substeps that began before `since_period_s` with the
+  // command they had and the rest with `codes`, so the arm feels it from the next substep
+  // boundary, as it would feel a drive's D/A changing then. Once per period; past the period's
+  // end, or a second time in it, the codes apply from the next advance(), as write_dac()'s do.
+  // @note real-time safe.
+  void write_dac_now(const rt::DacArray& codes, double since_period_s) noexcept override;
 
   // Whether the amplifiers act on a zero command because none came in time (also true
   // before the first write_dac() and after set_position()). @note real-time safe.
@@ -84,6 +91,19 @@ class SimulatedArm final : public rt::ServoInterface {
   long substeps_since_command_ = 0;
   bool command_lost_ = true;
   uint64_t command_timeouts_ = 0;
+
+  // The state at the start of the period advance() last integrated, for write_dac_now().
+  struct PeriodStart {
+    JointArray qpos{}, qvel{}, qacc_warmstart{};
+    double time = 0.0;
+    JointArray velocity_command{}, amp_integral{};
+    long substeps_since_command = 0;
+    bool command_lost = true;
+    uint64_t command_timeouts = 0;
+    long steps = 0;  // substeps of that period; 0: nothing to integrate again
+  };
+  void integrate(long steps) noexcept;
+  PeriodStart period_start_;
 };
 
 }  // namespace telerobot::plant

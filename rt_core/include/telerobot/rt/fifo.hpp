@@ -30,4 +30,10 @@ struct LoopFifos {
   std::atomic<int64_t> estop_arrival_ns{0};
 };
 
+// Raises the estop line (any thread, no lock) and wakes the periodic thread should it be
+// sleeping to its next period: it zeroes the D/A codes at once, not at that period
+// (RtThread). `arrival_ns` (CLOCK_MONOTONIC) is when the request came; 0 leaves it unrecorded.
+// One system call (a futex wake); never blocks. @note safe from any thread.
+void raise_estop(LoopFifos& fifos, int64_t arrival_ns) noexcept;
+
 }  // namespace telerobot::rt

@@ -43,10 +43,13 @@ struct LoopStats {
   std::atomic<uint64_t> skipped_periods{0};  // periods dropped instead of caught up
   MicrosecondHistogram wake_latency;
   MicrosecondHistogram compute;
-  // From a request's arrival at the controller to the end of the cycle that acted on it
-  // (its D/A command written): an increment the arm waited for, an estop.
+  // From a request's arrival at the controller to its D/A command written: an increment the
+  // arm waited for, to the end of the cycle that executes its first sample; an estop, to its
+  // zero codes, written between cycles when it comes while the loop sleeps (RtThread), else
+  // by the end of the cycle that takes it.
   MicrosecondHistogram increment_to_cycle;
   MicrosecondHistogram estop_to_cycle;
+  std::atomic<uint64_t> estops_between_cycles{0};  // estops acted on while the loop slept
 };
 
 }  // namespace telerobot::rt

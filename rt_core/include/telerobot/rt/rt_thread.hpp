@@ -62,6 +62,8 @@ class RtThread {
  private:
   static void* entry(void* self) noexcept;
   void run() noexcept;
+  // To the absolute deadline (CLOCK_MONOTONIC ns), acting on estops raised meanwhile.
+  void sleep_until(int64_t deadline_ns) noexcept;
 
   ControlLoop& loop_;
   int64_t period_ns_;

@@ -15,6 +15,14 @@ class ServoInterface {
   // @note real-time safe. Let one control period pass. Hardware does nothing here (time
   // passes by itself); a simulation integrates its physics over `period_s`.
   virtual void advance(double period_s) noexcept { (void)period_s; }
+  // @note real-time safe. Write D/A codes between two periods, `since_period_s` after the
+  // period that began with the last write_dac(): an estop that does not wait for the next
+  // period. Hardware writes them now, as write_dac() does; a simulation, which integrated that
+  // period ahead in advance(), integrates it again with the codes in force from that instant.
+  virtual void write_dac_now(const DacArray& codes, double since_period_s) noexcept {
+    (void)since_period_s;
+    write_dac(codes);
+  }
 };
 
 }  // namespace telerobot::rt
