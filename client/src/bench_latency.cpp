@@ -169,7 +169,9 @@ int main(int argc, char** argv) {
     const std::string before = http.request("GET", "/metrics").body;
     const double increments_before = metric(before, "telerobot_increment_to_cycle_samples_total");
     const double estops_before = metric(before, "telerobot_estop_to_cycle_samples_total");
-    const double between_before = metric(before, "telerobot_estops_between_cycles_total");
+    // A telerobotd from before estops were acted on between cycles (--url) has no such count.
+    const bool has_between = before.find("\ntelerobot_estops_between_cycles_total ") != std::string::npos;
+    const double between_before = has_between ? metric(before, "telerobot_estops_between_cycles_total") : 0.0;
 
     boost::asio::io_context ioc;
     StreamConnection stream(ioc, http.tls(), http.url(), token);
@@ -246,7 +248,8 @@ int main(int argc, char** argv) {
         {"increment", metric(after, "telerobot_increment_to_cycle_samples_total") - increments_before},
         {"estop", metric(after, "telerobot_estop_to_cycle_samples_total") - estops_before}};
     // Estops that came while the loop slept and were acted on at once, not at its next period.
-    out["estops_between_cycles"] = metric(after, "telerobot_estops_between_cycles_total") - between_before;
+    if (has_between)
+      out["estops_between_cycles"] = metric(after, "telerobot_estops_between_cycles_total") - between_before;
     out["loop"] = {{"realtime_scheduling", metric(after, "telerobot_control_realtime_scheduling") == 1.0},
                    {"wake_latency_us", quantiles(after, "telerobot_control_wake_latency_microseconds")},
                    {"deadline_misses", metric(after, "telerobot_control_deadline_misses_total")}};

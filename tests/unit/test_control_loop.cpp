@@ -289,6 +289,7 @@ class RecordingServo : public IdealServo {
   using IdealServo::IdealServo;
   void advance(double period_s) noexcept override {
     IdealServo::advance(period_s);
+    joint0_code = last_codes[0];
     periods.fetch_add(1);
   }
   void write_dac_now(const DacArray& codes, double since_period_s) noexcept override {
@@ -299,6 +300,7 @@ class RecordingServo : public IdealServo {
     now_writes.fetch_add(1);
   }
   std::atomic<uint64_t> periods{0};
+  std::atomic<int32_t> joint0_code{0};  // written by the last period
   std::atomic<uint64_t> now_writes{0};
   std::atomic<uint64_t> periods_at_now{0};
   std::atomic<double> since_s{-1.0};
@@ -340,7 +342,7 @@ TEST(RtThread, AnEstopWhileTheLoopSleepsZeroesTheServoCommandsBeforeTheNextPerio
   while (servo.periods.load() < 3 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_GE(servo.periods.load(), 3u);
-  EXPECT_NE(servo.last_codes[0], 0);  // driven
+  EXPECT_NE(servo.joint0_code.load(), 0);  // driven
   // Just after a period began, a quarter of a second before the next.
   const uint64_t period = servo.periods.load();
   while (servo.periods.load() == period && std::chrono::steady_clock::now() < deadline)
