@@ -246,11 +246,15 @@ int64_t ControlLoop::estop_between_cycles(double since_period_s) noexcept {
   const uint32_t estops = fifos_.estop_requests.load(std::memory_order_acquire);
   if (estops == estop_seen_) return 0;
   estop_seen_ = estops;
+  // Already in estop or fault, the last cycle wrote zero codes: nothing to do.
+  const bool driving = mode_ != LoopMode::estop && mode_ != LoopMode::fault;
   handle_command(Command{CommandType::estop, 0, 0, 0.0});
-  // What the next cycle does in estop, done now: no reference velocity, no integral, zero codes.
-  pi_.reset();
-  qd_ref_ = JointArray{};
-  servo_.write_dac_now(DacArray{}, since_period_s);
+  if (driving) {
+    // What the next cycle does in estop, done now: no reference velocity, no integral, zero codes.
+    pi_.reset();
+    qd_ref_ = JointArray{};
+    servo_.write_dac_now(DacArray{}, since_period_s);
+  }
   return fifos_.estop_arrival_ns.load(std::memory_order_relaxed);
 }
 

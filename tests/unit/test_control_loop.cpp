@@ -369,3 +369,31 @@ TEST(RtThread, AnEstopWhileTheLoopSleepsZeroesTheServoCommandsBeforeTheNextPerio
   EXPECT_EQ(servo.now_writes.load(), 1u);
   EXPECT_EQ(thread.stats().estop_to_cycle.count(), 1u);
 }
+
+TEST(ControlLoop, AnEstopBetweenCyclesZeroesTheCodesOnceAndAnotherInEstopWritesNothing) {
+  LoopConfig config = test_config();
+  RecordingServo servo(config);
+  auto fifos = std::make_unique<LoopFifos>();
+  ControlLoop loop(config, servo, *fifos);
+  loop.initialise();
+  EXPECT_EQ(loop.estop_between_cycles(0.0005), 0);  // none raised
+  EXPECT_EQ(servo.now_writes.load(), 0u);
+  raise_estop(*fifos, 12345);
+  EXPECT_EQ(loop.estop_between_cycles(0.0005), 12345);
+  EXPECT_EQ(loop.mode(), LoopMode::estop);
+  EXPECT_EQ(servo.now_writes.load(), 1u);
+  EXPECT_TRUE(servo.zero_now.load());
+  EXPECT_DOUBLE_EQ(servo.since_s.load(), 0.0005);
+  loop.cycle(CycleTiming{});
+  EXPECT_EQ(loop.mode(), LoopMode::estop);
+  raise_estop(*fifos, 23456);
+  EXPECT_EQ(loop.estop_between_cycles(0.0002), 23456);
+  EXPECT_EQ(servo.now_writes.load(), 1u);  // the codes are zero already
+  fifos->command.push({CommandType::reset, 0, 0, 0.0});
+  loop.cycle(CycleTiming{});
+  EXPECT_EQ(loop.mode(), LoopMode::hold);
+  raise_estop(*fifos, 34567);
+  EXPECT_EQ(loop.estop_between_cycles(0.0001), 34567);
+  EXPECT_EQ(servo.now_writes.load(), 2u);
+  EXPECT_EQ(loop.mode(), LoopMode::estop);
+}

@@ -49,8 +49,9 @@ class ControlLoop {
   // Between two cycles (the periodic thread, woken by raise_estop()): an estop raised since the
   // loop last looked is acted on now. The loop goes to estop and the D/A codes to zero at once
   // (ServoInterface::write_dac_now, `since_period_s` after the current period began), as the
-  // next cycle would have done up to a period later. Returns the request's arrival (ns, as
-  // acted()), 0 when none was raised. @note real-time safe: no allocation, lock or system call.
+  // next cycle would have done up to a period later (in estop or fault already, the codes are
+  // zero and nothing is written). Returns the request's arrival (ns, as acted()), 0 when none
+  // was raised. @note real-time safe: no allocation, lock or system call.
   int64_t estop_between_cycles(double since_period_s) noexcept;
   // The estop line the periodic thread sleeps on, and the count of it this loop has acted on.
   const std::atomic<uint32_t>& estop_line() const noexcept { return fifos_.estop_requests; }
