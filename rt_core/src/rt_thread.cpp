@@ -5,6 +5,7 @@
 #include <malloc.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
@@ -164,6 +165,11 @@ void RtThread::stop() {
 
 void* RtThread::entry(void* self) noexcept {
   prefault_stack();
+  // The loop sleeps in a futex wait, whose timer takes the thread's timer slack. Older
+  // kernels, Debian 12's 6.1 among them, leave a SCHED_FIFO thread the 50 µs default and apply
+  // it there (clock_nanosleep ignores it for real-time threads); newer ones, 6.18 here, give
+  // such a thread none whatever is asked. 1 ns is the least there is (0 means the default).
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   static_cast<RtThread*>(self)->run();
   return nullptr;
 }
