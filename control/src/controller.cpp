@@ -302,6 +302,7 @@ LoopMetrics Controller::metrics() const {
     std::lock_guard lock(impl_->mutex);
     m.underruns = impl_->engine.underruns();
     m.late_sample_stops = impl_->engine.late_sample_stops();
+    m.record_failures = impl_->engine.record_failures();
   }
   {
     const plant::MujocoDiagnostics d = plant::mujoco_diagnostics();

@@ -307,7 +307,10 @@ void MotionEngine::track(Active& motion, const rt::Measurement& m, const Vec3& x
   }
   const auto main_start = static_cast<int64_t>(motion.feeder.main_start());
   if (motion.stop) {
-    if (motion.started()) motion.observer.stopping_cycle(m, x_ref, x);
+    if (motion.started()) {
+      motion.observer.stopping_cycle(m, x_ref, x);
+      note_record_error(motion, out);
+    }
     const bool at_rest = m.mode == rt::LoopMode::hold && !stop_pending_;
     if (m.mode == rt::LoopMode::estop || m.mode == rt::LoopMode::fault || at_rest) {
       if (motion.main_begun() && motion.phase != MotionPhase::settled) motion.observer.settled();
@@ -336,6 +339,7 @@ void MotionEngine::track(Active& motion, const rt::Measurement& m, const Vec3& x
                             : motion.phase >= MotionPhase::settling ? RecordPhase::settle
                                                                     : RecordPhase::motion;
   motion.observer.cycle(m, phase, motion.main_begun(), x_ref, x);
+  note_record_error(motion, out);
 
   const auto consumed_all = static_cast<std::size_t>(motion.last_index + 1) >= motion.feeder.pushed();
   const std::size_t total = motion.feeder.precomputed();
@@ -387,6 +391,17 @@ void MotionEngine::increment_done(Active& motion, uint64_t seq, PumpOutput& out)
   motion.live->done(seq, last_.cycle);
 }
 
+void MotionEngine::note_record_error(Active& motion, PumpOutput& out) {
+  const std::string& error = motion.observer.record_error();
+  if (error.empty() || !motion.info.record_error.empty()) return;
+  // The motion goes on: the arm's motion does not depend on its record.
+  motion.info.record_error = "writing the record failed (" + error +
+                             "): it ends early, up to 0.1 s before this was said; the motion goes on. "
+                             "Free space in the server's data directory for the records of the next motions";
+  ++record_failures_;
+  out.events.push_back({"record_failed", motion.info.id, motion.info.record_error, {}});
+}
+
 void MotionEngine::close_motion(MotionStatus status, const std::string& message, PumpOutput& out) {
   Active& motion = *active_;
   motion.info.status = status;
@@ -396,6 +411,7 @@ void MotionEngine::close_motion(MotionStatus status, const std::string& message,
       motion.phase == MotionPhase::settled || motion.stop.has_value(), motion.info.mode, status,
       motion.info.planned_duration_s, motion.info.path_length_m, motion.waypoints, motion.corner_deviation,
       motion.increments);
+  note_record_error(motion, out);  // the last rows are written when the record is closed
   if (motion.live && !motion.live->op()) {
     motion.info.planned_duration_s = motion.info.summary->completion_time_s;
     motion.info.summary->planned_duration_s = motion.info.summary->completion_time_s;

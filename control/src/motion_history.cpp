@@ -64,11 +64,22 @@ std::string MotionHistory::next_id() {
 }
 
 void MotionHistory::add(const MotionInfo& info) {
+  bool saved = true;
   if (codec_) {
     std::ofstream file(dir_ / (info.id + ".json"));
     file << codec_.encode(info) << '\n';
+    file.close();
+    saved = !file.fail();
   }
   entries_.push_back(info);
+  if (!saved) {
+    // Kept in memory, and said: after a restart it would be listed as unfinished.
+    MotionInfo& kept = entries_.back();
+    if (!kept.record_error.empty()) kept.record_error += "; ";
+    kept.record_error +=
+        "its summary could not be saved (the disk full?): after a restart this motion is listed "
+        "as unfinished";
+  }
   sizes_.push_back(files_size(info.id));
   bytes_ += sizes_.back();
   apply_retention();

@@ -34,6 +34,8 @@ class MotionObserver {
   MotionSummary finish(bool settled, planner::Mode mode, MotionStatus status, double planned_duration_s,
                        double path_length_m, const std::vector<Vec3>& waypoints,
                        const std::vector<double>& corner_deviation, const std::vector<int>& increments);
+  // Why writing the record failed, or empty (RecordWriter::error()).
+  const std::string& record_error() const noexcept { return record_->error(); }
   // An observer's progress event is due: at most ten a second, when the progress moved.
   bool progress_due(double progress, uint64_t cycle, double period_s) noexcept;
 

@@ -275,6 +275,7 @@ json to_json(const MotionInfo& info) {
               {"samples", info.samples},
               {"progress", info.progress}};
   if (info.mode == planner::Mode::low) out["policy"] = to_string(info.policy);
+  if (!info.record_error.empty()) out["record_error"] = info.record_error;
   if (info.summary) out["summary"] = to_json(*info.summary);
   if (!info.path.empty()) {
     json path = json::array();
@@ -297,6 +298,7 @@ MotionInfo motion_info_from_json(const json& body) {
   }
   info.live = body.value("source", "request") == "live";
   info.message = body.value("message", "");
+  info.record_error = body.value("record_error", "");
   info.planned_duration_s = body.value("planned_duration_s", 0.0);
   info.path_length_m = body.value("path_length_m", 0.0);
   info.samples = body.value("samples", uint64_t{0});

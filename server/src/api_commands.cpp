@@ -80,7 +80,13 @@ ApiResponse Api::record_csv(const std::string& id, const control::MotionInfo& in
   ApiResponse r;
   r.content_type = "text/csv; charset=utf-8";
   r.file = *record;  // streamed from the file in chunks, never read whole into memory
-  if (info.status == control::MotionStatus::running || info.status == control::MotionStatus::queued) {
+  if (!info.record_error.empty()) {
+    // Writing it failed: the whole rows it has, and why it ends early (ASCII, our text and
+    // strerror's).
+    r.file_bytes = complete_rows_bytes(*record);
+    r.headers.emplace_back("X-Record-Complete", "false");
+    r.headers.emplace_back("X-Record-Error", info.record_error);
+  } else if (info.status == control::MotionStatus::running || info.status == control::MotionStatus::queued) {
     // Still being written: the complete rows written so far.
     r.file_bytes = complete_rows_bytes(*record);
     r.headers.emplace_back("X-Record-Complete", "false");

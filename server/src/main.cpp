@@ -126,7 +126,10 @@ int run(const Flags& flags) {
 
   control::Controller controller(options);
   controller.set_telemetry_sink([&hub](std::span<const control::TelemetrySample> s) { hub.on_samples(s); });
-  controller.set_event_sink([&hub](const control::Event& e) { hub.broadcast(wire::to_json(e).dump()); });
+  controller.set_event_sink([&hub](const control::Event& e) {
+    if (e.event == "record_failed") spdlog::error("motion {}: {}", e.motion_id.value_or("?"), e.message);
+    hub.broadcast(wire::to_json(e).dump());
+  });
   // systemd's watchdog is fed only while both the real-time loop and the non-real-time pump
   // make progress (each check is evaluated every time, so both keep their baselines).
   SystemdNotifier systemd(

@@ -72,6 +72,9 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   family(o, "telerobot_control_late_sample_stops_total", "counter",
          "Motions ended in a controlled stop because their samples came too late.");
   o << "telerobot_control_late_sample_stops_total " << loop.late_sample_stops << '\n';
+  family(o, "telerobot_record_failures_total", "counter",
+         "Motions whose record could not be written to its end (the disk full, an I/O error).");
+  o << "telerobot_record_failures_total " << loop.record_failures << '\n';
   family(o, "telerobot_plant_warnings_total", "counter", "Warnings of the simulated arm's physics (MuJoCo).");
   o << "telerobot_plant_warnings_total " << loop.plant_warnings << '\n';
   family(o, "telerobot_plant_errors_total", "counter", "Errors of the simulated arm's physics (MuJoCo).");

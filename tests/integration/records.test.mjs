@@ -1,9 +1,10 @@
-// Records across restarts: a finished motion is listed with its summary and a complete record
+// Records across restarts and a full disk: a finished motion is listed with its summary and a complete record
 // after telerobotd restarts on the same data directory, and SIGTERM during a motion brings the
 // arm to rest, finishes the record (status `stopped`) and exits 0.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, api, TOKENS, PAPER_PATH, sleep } from './lib/server.mjs';
+import { spawnSync } from 'node:child_process';
+import { startServer, api, openStream, TOKENS, PAPER_PATH, sleep } from './lib/server.mjs';
 import { expectSchema } from './lib/schemas.mjs';
 
 const op = TOKENS.operator;
@@ -122,5 +123,71 @@ test('SIGTERM during a motion: the arm comes to rest, the record is finished wit
     }
   } finally {
     if (dir) await s1.stop();
+  }
+});
+
+// A full disk, for real: telerobotd in a mount namespace of its own, its records directory a
+// 192 KB tmpfs (gone when it exits). Needs root's CAP_SYS_ADMIN, as the network namespace
+// tests do; skipped, saying why, where it is missing.
+const FULL_DISK_KB = 192;
+function canMountTmpfs() {
+  const r = spawnSync('unshare', ['--mount', '--propagation', 'private', 'sh', '-c',
+    'd=$(mktemp -d) && mount -t tmpfs -o size=4k tmpfs "$d" && umount "$d"; rc=$?; rmdir "$d"; exit $rc']);
+  return r.status === 0 ? null : `no tmpfs in a mount namespace here (${(r.stderr ?? '').toString().trim() || r.error})`;
+}
+
+test('a full disk: the motion goes on and says its record ends early; the record has only whole rows; the server stays up', async (t) => {
+  const why = canMountTmpfs();
+  if (why) { t.skip(why); return; }
+  const s = await startServer({
+    wrap: (dataDir) => ['unshare', '--mount', '--propagation', 'private', 'sh', '-c',
+      `mkdir -p "$0/records" && mount -t tmpfs -o size=${FULL_DISK_KB}k tmpfs "$0/records" && exec "$@"`, dataDir],
+  });
+  const watcher = openStream(s, { token: TOKENS.observer });
+  try {
+    await watcher.opened;
+    assert.equal((await api(s, 'POST', '/api/v1/lock', { token: op, body: {} })).status, 200);
+    // About 9 s of cycles at about 190 bytes each: far more than the disk takes.
+    const m = await api(s, 'POST', '/api/v1/motions', { token: op, body: { mode: 'high', waypoints: PAPER_PATH.slice(0, 2), velocity: 0.02 } });
+    assert.equal(m.status, 201, m.body);
+    const event = await watcher.waitFor((x) => x.type === 'event' && x.event === 'record_failed', 30000);
+    expectSchema('stream_event', event);
+    assert.equal(event.motion_id, m.json.id);
+    assert.match(event.message, /No space left on device/);
+    // Said while it runs, and it runs on.
+    const running = await api(s, 'GET', `/api/v1/motions/${m.json.id}`, { token: TOKENS.observer });
+    assert.equal(running.json.record_error, event.message);
+    const info = await waitMotion(s, m.json.id, (j) => j.status !== 'queued' && j.status !== 'running', 60000);
+    expectSchema('motion_info', info);
+    assert.equal(info.status, 'done', JSON.stringify(info));
+    // (and, should the disk not take its summary either, that it will be listed as unfinished
+    // after a restart)
+    assert.ok(info.record_error.startsWith(event.message), info.record_error);
+    assert.ok(info.summary.completion_time_s > 5, 'the motion ran to its end');
+
+    const rec = await api(s, 'GET', `/api/v1/motions/${m.json.id}/record.csv`, { token: TOKENS.observer });
+    assert.equal(rec.status, 200);
+    assert.equal(rec.headers['x-record-complete'], 'false');
+    assert.equal(rec.headers['x-record-error'], info.record_error);
+    const f = recordFigures(rec.body); // whole rows only, every column
+    assert.equal(f.gaps, 0, 'no row after a gap');
+    assert.ok(f.rows > 100 && f.rows * 150 < FULL_DISK_KB * 1024, `${f.rows} rows: what fitted`);
+    assert.ok(f.rows < info.summary.samples, `${f.rows} rows of a motion of ${info.summary.samples} samples`);
+
+    const metrics = await api(s, 'GET', '/metrics', { token: TOKENS.observer });
+    assert.match(metrics.body, /^telerobot_record_failures_total 1$/m);
+    assert.match(s.stderr(), new RegExp(`motion ${m.json.id}: writing the record failed`));
+    // The rest of the server is untouched: telemetry still flows and the arm still moves.
+    const seen = watcher.messages.filter((x) => x.type === 'telemetry').length;
+    await sleep(300);
+    assert.ok(watcher.messages.filter((x) => x.type === 'telemetry').length > seen, 'telemetry goes on');
+    const back = await api(s, 'POST', '/api/v1/motions', { token: op, body: { mode: 'high', waypoints: [PAPER_PATH[1], PAPER_PATH[0]], velocity: 0.1 } });
+    assert.equal(back.status, 201, back.body);
+    const after = await waitMotion(s, back.json.id, (j) => j.status !== 'queued' && j.status !== 'running', 60000);
+    assert.equal(after.status, 'done');
+    console.log(`full disk (${FULL_DISK_KB} KB): ${m.json.id} done in ${info.summary.completion_time_s} s; record ${f.rows} whole rows of ${info.summary.samples} samples, X-Record-Complete false; "${info.record_error}"; next motion ${after.status}`);
+  } finally {
+    watcher.close();
+    assert.equal(await s.stop(), 0);
   }
 });

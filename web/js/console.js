@@ -355,6 +355,9 @@ export class Console {
       case 'watchdog':
         show_error($('jog-error'), 'Watchdog', new Error(ev.message ?? 'The server halted the live increments: no heartbeat for 0.5 s.'));
         break;
+      case 'record_failed': // the motion goes on; its data file ends early (the server's disk full)
+        show_error($('motion-error'), `Record of ${ev.motion_id ?? 'the motion'}`, new Error(ev.message ?? 'Writing the record failed.'));
+        break;
       case 'lock_changed':
         this.poll_state();
         break;

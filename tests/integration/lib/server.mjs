@@ -29,7 +29,9 @@ function deepMerge(a, b) {
 }
 
 // `dir`: start on the config and data of an earlier server (stopped with {keep: true}).
-export async function startServer({ config = {}, env = {}, dir: reuse } = {}) {
+// `wrap(dataDir)`: a command that execs telerobotd, given as its arguments (records.test.mjs
+// runs it in a mount namespace of its own).
+export async function startServer({ config = {}, env = {}, dir: reuse, wrap } = {}) {
   const dir = reuse ?? fs.mkdtempSync(path.join(os.tmpdir(), 'telerobot-it-'));
   fs.mkdirSync(path.join(dir, 'config'), { recursive: true });
   const tokenFile = path.join(dir, 'tokens.json');
@@ -49,7 +51,9 @@ export async function startServer({ config = {}, env = {}, dir: reuse } = {}) {
   const configFile = path.join(dir, 'config', 'telerobot.json');
   fs.writeFileSync(configFile, JSON.stringify(base, null, 2));
   const dataDir = path.join(dir, 'data');
-  const proc = spawn(TELEROBOTD, ['--config', configFile, '--port', '0', '--data-dir', dataDir], {
+  const argv = [TELEROBOTD, '--config', configFile, '--port', '0', '--data-dir', dataDir];
+  const command = wrap ? [...wrap(dataDir), ...argv] : argv;
+  const proc = spawn(command[0], command.slice(1), {
     env: { ...process.env, TELEROBOT_OPERATOR_TOKEN: TOKENS.operator, TELEROBOT_OBSERVER_TOKEN: TOKENS.observer, ...env },
     stdio: ['ignore', 'pipe', 'pipe'],
   });

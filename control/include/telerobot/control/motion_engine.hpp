@@ -91,6 +91,7 @@ class MotionEngine {
   uint64_t underruns() const noexcept { return underruns_; }
   // Motions the loop ended in a controlled stop because their samples came too late.
   uint64_t late_sample_stops() const noexcept { return late_sample_stops_; }
+  uint64_t record_failures() const noexcept { return record_failures_; }
 
  private:
   struct Active;
@@ -102,6 +103,8 @@ class MotionEngine {
   void track(Active& motion, const rt::Measurement& m, const Vec3& x_ref, const Vec3& x, PumpOutput& out);
   void close_motion(MotionStatus status, const std::string& message, PumpOutput& out);
   void increment_done(Active& motion, uint64_t seq, PumpOutput& out);
+  // Once writing the motion's record failed: said in its info and in a "record_failed" event.
+  void note_record_error(Active& motion, PumpOutput& out);
   // True when the arm was at rest waiting for it.
   bool accept_increment(Active& motion, const Increment& increment, int64_t arrival_ns = 0);
   ControllerState controller_state(const rt::Measurement& m) const noexcept;
@@ -123,6 +126,7 @@ class MotionEngine {
   std::vector<Event> pending_events_;
   uint64_t underruns_ = 0;
   uint64_t late_sample_stops_ = 0;
+  uint64_t record_failures_ = 0;
   std::string zone_fault_message_;  // set when the loop reports a safety-zone stop
   bool stop_pending_ = false;
   uint32_t commands_pushed_ = 0;  // compared with Measurement::commands

@@ -28,10 +28,19 @@ class RecordWriter {
   void flush();
   void close();
   const std::filesystem::path& path() const noexcept { return path_; }
+  // Why writing the file failed (the disk full, an I/O error: strerror's text), or empty.
+  // From the first failed write or flush on, nothing more is written; once closed, the file
+  // holds the rows of the last flush before the failure (at most 100 cycles earlier), whole,
+  // and never a later row after a gap.
+  const std::string& error() const noexcept { return error_; }
 
  private:
+  void fail(int err);
+
   std::filesystem::path path_;
   std::FILE* file_ = nullptr;
+  std::string error_;
+  long good_bytes_ = 0;  // the file's length at the last flush that succeeded
 };
 
 }  // namespace telerobot::control

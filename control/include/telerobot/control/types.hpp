@@ -61,6 +61,9 @@ struct MotionInfo {
   MotionStatus status = MotionStatus::queued;
   bool live = false;    // a live session of a client's increments (jogging), not a request
   std::string message;  // why it stopped or failed
+  // Why its record ends early (writing it failed: the disk full), or empty. The motion
+  // itself goes on.
+  std::string record_error;
   double planned_duration_s = 0.0;
   double path_length_m = 0.0;
   uint64_t samples = 0;
@@ -112,8 +115,8 @@ struct StateSnapshot {
 };
 
 struct Event {
-  std::string
-      event;  // motion_started, motion_done, stopped, estop, fault, watchdog, increment_done, reset, progress
+  std::string event;  // motion_started, motion_done, stopped, estop, fault, watchdog, increment_done, reset,
+                      // progress, record_failed
   std::optional<std::string> motion_id;
   std::string message;
   std::optional<uint64_t> seq;     // increment_done
@@ -131,7 +134,8 @@ struct LoopMetrics {
   uint64_t skipped_periods = 0;
   uint64_t underruns = 0;
   uint64_t late_sample_stops = 0;
-  uint64_t plant_warnings = 0;  // MuJoCo's warnings (simulated arm), counted, never printed
+  uint64_t record_failures = 0;  // motions whose record could not be written to its end
+  uint64_t plant_warnings = 0;   // MuJoCo's warnings (simulated arm), counted, never printed
   uint64_t plant_errors = 0;
   bool realtime_scheduling = false;  // SCHED_FIFO and mlockall took effect
   Percentiles wake_latency_us;       // over the recent window
