@@ -53,4 +53,23 @@ LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits
   return report;
 }
 
+std::optional<RangeExcess> first_outside_range(const Trajectory& trajectory, const arm::RobotConfig& robot,
+                                               double tolerance_rad) {
+  JointArray lo{}, hi{};
+  for (std::size_t i = 0; i < 3; ++i) {
+    lo[i] = robot.joints[i].min - tolerance_rad;
+    hi[i] = robot.joints[i].max + tolerance_rad;
+  }
+  for (std::size_t k = 0; k < trajectory.q.size(); ++k) {
+    const JointArray& q = trajectory.q[k];
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (!(q[i] >= lo[i] && q[i] <= hi[i])) {  // NaN is outside too
+        const double excess = q[i] < lo[i] ? robot.joints[i].min - q[i] : q[i] - robot.joints[i].max;
+        return RangeExcess{k, i, excess};
+      }
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace telerobot::planner

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 #include <string>
 
@@ -9,6 +10,11 @@
 
 namespace telerobot::planner {
 namespace {
+
+// The joints between grid points come from a cubic through the grid's exact inverse
+// kinematics, off it by at most 4e-10 rad (TimedPath::joints_at): a sample this far outside a
+// range is the path's doing, not the cubic's.
+constexpr double kRangeToleranceRad = 1e-8;
 
 std::string leg_name(int leg) {
   return "the leg from waypoint " + std::to_string(leg + 1) + " to waypoint " + std::to_string(leg + 2);
@@ -81,6 +87,19 @@ Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionReques
     Trajectory trajectory;
     scaler.sample(rounded.path, timed, kinematics.config().control_period_s, 0.0, trajectory);
     finish(trajectory);
+    // Every grid point is inside every joint's range (its inverse kinematics checks that); the
+    // samples between them show a path that leaves a range and comes back in between two.
+    if (const auto out = first_outside_range(trajectory, kinematics.config(), kRangeToleranceRad)) {
+      const Vec3& x = trajectory.x[out->sample];
+      const arm::JointConfig& joint = kinematics.config().joints[out->joint];
+      std::ostringstream msg;
+      msg.precision(3);
+      msg << std::fixed << "the path passes (" << x.x() << ", " << x.y() << ", " << x.z()
+          << "), where joint '" << joint.name << "' would be " << std::setprecision(6) << out->excess_rad
+          << " rad outside its range [" << std::setprecision(3) << joint.min << ", " << joint.max
+          << "]; move the waypoints away from that joint's limit";
+      throw Error(ErrorKind::unprocessable, "unreachable_waypoint", msg.str());
+    }
     const LimitReport report = check_limits(trajectory, limits);
     if (report.peak_velocity_ratio <= 1.0 && report.peak_acceleration_ratio <= 1.0) {
       trajectory.path_length_m = rounded.path.length();

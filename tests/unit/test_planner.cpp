@@ -154,6 +154,35 @@ TEST(HighLevelPlanner, TighterAccelerationLimitsGiveGentlerTrajectories) {
   EXPECT_LE(report.peak_acceleration_ratio, 0.2 + 1e-6);
 }
 
+// What plan_high_level checks every sample with, on top of the grid's inverse kinematics: a
+// joint outside its range between two grid points.
+TEST(HighLevelPlanner, TheRangeCheckFindsTheFirstSampleOutsideAJointRangeBeyondItsTolerance) {
+  const auto config = robot();
+  const arm::Kinematics kin(config);
+  MotionRequest request;
+  request.waypoints = kPaperPath;
+  request.velocity_m_s = 0.1;
+  Trajectory t = plan_high_level(kin, request);
+  ASSERT_GT(t.size(), 100u);
+  EXPECT_FALSE(first_outside_range(t, config, 1e-8).has_value());  // a planned path is inside
+  const double max = config.joints[1].max;
+  t.q[70][1] = max + 1e-9;  // within the tolerance
+  EXPECT_FALSE(first_outside_range(t, config, 1e-8).has_value());
+  t.q[80][2] = config.joints[2].min - 2e-6;
+  t.q[90][1] = max + 1e-6;
+  auto out = first_outside_range(t, config, 1e-8);
+  ASSERT_TRUE(out.has_value());
+  EXPECT_EQ(out->sample, 80u);
+  EXPECT_EQ(out->joint, 2u);
+  EXPECT_NEAR(out->excess_rad, 2e-6, 1e-12);
+  t.q[80][2] = config.joints[2].min;
+  out = first_outside_range(t, config, 1e-8);
+  ASSERT_TRUE(out.has_value());
+  EXPECT_EQ(out->sample, 90u);
+  t.q[90][1] = std::nan("");
+  EXPECT_EQ(first_outside_range(t, config, 1e-8)->sample, 90u);
+}
+
 TEST(Increments, PaperPathGives14And17And15IncrementsOf1cm) {
   const Increments inc = split_into_increments(kPaperPath, 0.01);
   EXPECT_EQ(inc.per_leg, (std::vector<int>{14, 17, 15}));

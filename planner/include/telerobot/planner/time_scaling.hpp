@@ -5,6 +5,7 @@
 // so straight lines accelerate at the highest rate the most loaded joint allows, and each
 // corner is passed at the highest tangential speed its curvature allows.
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -98,5 +99,14 @@ struct LimitReport {
 };
 // Peak |qd|/limit and |qdd|/limit over the samples (finite differences at the period).
 LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits);
+
+struct RangeExcess {
+  std::size_t sample = 0;
+  std::size_t joint = 0;
+  double excess_rad = 0.0;  // beyond the range
+};
+// The first sample with a joint more than `tolerance_rad` outside its range, if any.
+std::optional<RangeExcess> first_outside_range(const Trajectory& trajectory, const arm::RobotConfig& robot,
+                                               double tolerance_rad);
 
 }  // namespace telerobot::planner
