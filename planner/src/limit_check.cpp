@@ -33,7 +33,25 @@ LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits
     per_velocity[i] = 1.0 / (T * limits.max_velocity[i]);
     per_acceleration[i] = 1.0 / (T * T * limits.max_acceleration[i]);
   }
+  // The joints' extremes on the way, in the same pass (the loads are shared; a pass of its own
+  // was a twentieth of planning the paper's path), in locals (in the report's arrays they went
+  // through memory). Min and max skip a NaN; the sums keep it (an infinity, which could make
+  // them NaN too, is outside every range anyway).
+  double lo0 = 0.0, lo1 = 0.0, lo2 = 0.0, hi0 = 0.0, hi1 = 0.0, hi2 = 0.0, sum0 = 0.0, sum1 = 0.0, sum2 = 0.0;
+  if (!q.empty()) {
+    lo0 = hi0 = sum0 = q.front()[0];
+    lo1 = hi1 = sum1 = q.front()[1];
+    lo2 = hi2 = sum2 = q.front()[2];
+  }
+  auto extremes = [](double value, double& lo, double& hi, double& sum) {
+    lo = value < lo ? value : lo;
+    hi = value > hi ? value : hi;
+    sum += value;
+  };
   for (std::size_t k = 0; k + 1 < q.size(); ++k) {
+    extremes(q[k + 1][0], lo0, hi0, sum0);
+    extremes(q[k + 1][1], lo1, hi1, sum1);
+    extremes(q[k + 1][2], lo2, hi2, sum2);
     for (std::size_t i = 0; i < 3; ++i) {
       const double v = std::abs(q[k + 1][i] - q[k][i]) * per_velocity[i];
       if (v > report.peak_velocity_ratio) {
@@ -50,6 +68,9 @@ LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits
       }
     }
   }
+  report.q_min = {lo0, lo1, lo2};
+  report.q_max = {hi0, hi1, hi2};
+  report.has_nan = std::isnan(sum0 + sum1 + sum2);
   return report;
 }
 

@@ -16,6 +16,18 @@ namespace {
 // range is the path's doing, not the cubic's.
 constexpr double kRangeToleranceRad = 1e-8;
 
+// The sample where a joint leaves its range, when the extremes `report` found say one does.
+std::optional<RangeExcess> outside_range(const LimitReport& report, const Trajectory& trajectory,
+                                         const arm::RobotConfig& robot) {
+  bool inside = !report.has_nan;
+  for (std::size_t i = 0; i < 3; ++i) {
+    inside &= report.q_min[i] >= robot.joints[i].min - kRangeToleranceRad &&
+              report.q_max[i] <= robot.joints[i].max + kRangeToleranceRad;
+  }
+  if (inside) return std::nullopt;
+  return first_outside_range(trajectory, robot, kRangeToleranceRad);
+}
+
 std::string leg_name(int leg) {
   return "the leg from waypoint " + std::to_string(leg + 1) + " to waypoint " + std::to_string(leg + 2);
 }
@@ -87,9 +99,10 @@ Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionReques
     Trajectory trajectory;
     scaler.sample(rounded.path, timed, kinematics.config().control_period_s, 0.0, trajectory);
     finish(trajectory);
+    const LimitReport report = check_limits(trajectory, limits);
     // Every grid point is inside every joint's range (its inverse kinematics checks that); the
     // samples between them show a path that leaves a range and comes back in between two.
-    if (const auto out = first_outside_range(trajectory, kinematics.config(), kRangeToleranceRad)) {
+    if (const auto out = outside_range(report, trajectory, kinematics.config())) {
       const Vec3& x = trajectory.x[out->sample];
       const arm::JointConfig& joint = kinematics.config().joints[out->joint];
       std::ostringstream msg;
@@ -100,7 +113,6 @@ Trajectory plan_high_level(const arm::Kinematics& kinematics, const MotionReques
           << "]; move the waypoints away from that joint's limit";
       throw Error(ErrorKind::unprocessable, "unreachable_waypoint", msg.str());
     }
-    const LimitReport report = check_limits(trajectory, limits);
     if (report.peak_velocity_ratio <= 1.0 && report.peak_acceleration_ratio <= 1.0) {
       trajectory.path_length_m = rounded.path.length();
       trajectory.corners = rounded.corners;

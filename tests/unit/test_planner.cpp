@@ -165,6 +165,16 @@ TEST(HighLevelPlanner, TheRangeCheckFindsTheFirstSampleOutsideAJointRangeBeyondI
   Trajectory t = plan_high_level(kin, request);
   ASSERT_GT(t.size(), 100u);
   EXPECT_FALSE(first_outside_range(t, config, 1e-8).has_value());  // a planned path is inside
+  // check_limits's extremes, which tell plan_high_level whether to look.
+  const JointLimits limits = robot_limits(config);
+  LimitReport report = check_limits(t, limits);
+  for (std::size_t i = 0; i < 3; ++i) {
+    double lo = t.q[0][i], hi = t.q[0][i];
+    for (const auto& q : t.q) lo = std::min(lo, q[i]), hi = std::max(hi, q[i]);
+    EXPECT_EQ(report.q_min[i], lo);
+    EXPECT_EQ(report.q_max[i], hi);
+  }
+  EXPECT_FALSE(report.has_nan);
   const double max = config.joints[1].max;
   t.q[70][1] = max + 1e-9;  // within the tolerance
   EXPECT_FALSE(first_outside_range(t, config, 1e-8).has_value());
@@ -179,8 +189,10 @@ TEST(HighLevelPlanner, TheRangeCheckFindsTheFirstSampleOutsideAJointRangeBeyondI
   out = first_outside_range(t, config, 1e-8);
   ASSERT_TRUE(out.has_value());
   EXPECT_EQ(out->sample, 90u);
+  EXPECT_EQ(check_limits(t, limits).q_max[1], max + 1e-6);
   t.q[90][1] = std::nan("");
   EXPECT_EQ(first_outside_range(t, config, 1e-8)->sample, 90u);
+  EXPECT_TRUE(check_limits(t, limits).has_nan);
 }
 
 TEST(Increments, PaperPathGives14And17And15IncrementsOf1cm) {

@@ -96,6 +96,8 @@ struct LimitReport {
   int acceleration_joint = -1;
   std::size_t velocity_sample = 0;
   std::size_t acceleration_sample = 0;
+  JointArray q_min{}, q_max{};  // each joint's extremes over the samples (NaN aside)
+  bool has_nan = false;
 };
 // Peak |qd|/limit and |qdd|/limit over the samples (finite differences at the period).
 LimitReport check_limits(const Trajectory& trajectory, const JointLimits& limits);
@@ -105,7 +107,7 @@ struct RangeExcess {
   std::size_t joint = 0;
   double excess_rad = 0.0;  // beyond the range
 };
-// The first sample with a joint more than `tolerance_rad` outside its range, if any.
+// The first sample with a joint more than `tolerance_rad` outside its range (or NaN), if any.
 std::optional<RangeExcess> first_outside_range(const Trajectory& trajectory, const arm::RobotConfig& robot,
                                                double tolerance_rad);
 
