@@ -12,7 +12,7 @@ namespace telerobot::planner {
 namespace {
 
 // The joints between grid points come from a cubic through the grid's exact inverse
-// kinematics, off it by at most 4e-10 rad (TimedPath::joints_at): a sample this far outside a
+// kinematics, off it by at most 2e-9 rad (TimedPath::joints_at): a sample this far outside a
 // range is the path's doing, not the cubic's.
 constexpr double kRangeToleranceRad = 1e-8;
 

@@ -13,7 +13,10 @@ namespace telerobot::planner::detail {
 namespace {
 
 constexpr std::size_t kMinIntervalsPerPiece = 8;
-constexpr double kArcStepRad = 0.03;
+// The joints between stations are a cubic Hermite, off by the step's fourth power: 0.05 rad
+// keeps them within 2e-9 rad of the inverse kinematics (0.03 before the passes were exact,
+// a fifth slower on 100 random waypoints; a coarser grid had given points at rest mid-path).
+constexpr double kArcStepRad = 0.05;
 constexpr double kEdgeStepM = 5e-5;
 
 std::string format_point(const Vec3& p) {

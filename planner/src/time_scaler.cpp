@@ -32,10 +32,9 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
     return detail::acceleration_range(g, amax, x, lo, hi);
   };
 
-  // Constant path acceleration on each interval must be feasible at both of its ends:
-  // iterate the end point a few times so a constraint that changes along the interval
-  // (entering or leaving an arc) is met on both sides.
-  auto backward = [&](std::size_t k, double next) {  // back[k] from back[k + 1]
+  // Where no x meets both ends (the limit curve bends between the points), a few rounds of
+  // taking one end's range at the other's last value give an x the repair below mends.
+  auto backward_rounds = [&](std::size_t k, double next) {
     const double ds = grid[k + 1].s - grid[k].s;
     double lo1, hi1;
     range(grid[k + 1], next, lo1, hi1);
@@ -51,7 +50,7 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
     }
     return std::max(0.0, xk);
   };
-  auto forward = [&](std::size_t k, double xk, double back_next) {  // x[k + 1] from x[k]
+  auto forward_rounds = [&](std::size_t k, double xk, double back_next) {
     const double ds = grid[k + 1].s - grid[k].s;
     double lo0, hi0;
     range(grid[k], xk, lo0, hi0);
@@ -65,6 +64,22 @@ TimedPath TimeScaler::scale(const Path& path, double start_speed, const LegNamer
       next = again;
     }
     return next;
+  };
+  // Each end's x from the other's: exact (largest_next_speed and largest_previous_speed in
+  // scaling_grid.hpp), the rounds above only where no x is feasible.
+  auto backward = [&](std::size_t k, double next) {  // back[k] from back[k + 1]
+    double xk;
+    return detail::largest_previous_speed(grid[k], grid[k + 1], grid[k + 1].s - grid[k].s, amax, next, mvc[k],
+                                          xk)
+               ? xk
+               : backward_rounds(k, next);
+  };
+  auto forward = [&](std::size_t k, double xk, double back_next) {  // x[k + 1] from x[k]
+    double next;
+    return detail::largest_next_speed(grid[k], grid[k + 1], grid[k + 1].s - grid[k].s, amax, xk, back_next,
+                                      next)
+               ? next
+               : forward_rounds(k, xk, back_next);
   };
   const Vec3 accel_ok(amax[0] / safety_ * 0.999, amax[1] / safety_ * 0.999, amax[2] / safety_ * 0.999);
   auto joint_ok = [&](const GridPoint& g, double xx, double u) {

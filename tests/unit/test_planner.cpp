@@ -91,8 +91,8 @@ TEST(HighLevelPlanner, MeetsJointLimitsAllowanceAndAssignedSpeedOnRandomWaypoint
     }
     if (std::getenv("TELEROBOT_VERBOSE"))
       std::printf("trial %d: joints off by %.3g rad, tool by %.3g m\n", trial, worst_rad, worst_m);
-    EXPECT_LT(worst_rad, 1e-8) << "trial " << trial;  // at most 4e-10 here when written
-    EXPECT_LT(worst_m, 1e-9) << "trial " << trial;    // at most 1e-10
+    EXPECT_LT(worst_rad, 1e-8) << "trial " << trial;  // at most 1.7e-9 here when written
+    EXPECT_LT(worst_m, 1e-9) << "trial " << trial;    // at most 4.6e-10
   }
   EXPECT_GT(planned, 100);
 }

@@ -35,8 +35,8 @@ class TimedPath {
   void state_at(double t, double& s, double& s_dot, std::size_t& hint) const noexcept;
   // Joint angles at arc length s: a cubic Hermite between the grid points around s, through
   // their inverse kinematics and its derivative q'(s). Off the exact inverse kinematics of
-  // the path point by the fourth power of the grid step times q''''(s) / 384 (at most 4e-10
-  // rad, 1e-10 m at the tool, over test_planner's 150 random paths), and nine multiplications
+  // the path point by the fourth power of the grid step times q''''(s) / 384 (at most 2e-9
+  // rad, 5e-10 m at the tool, over test_planner's 150 random paths), and nine multiplications
   // instead of four arc tangents. `hint` speeds up forward scans.
   void joints_at(double s, std::size_t& hint, JointArray& q) const noexcept;
   // First time the path reaches arc length s.
