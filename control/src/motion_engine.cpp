@@ -395,9 +395,14 @@ void MotionEngine::note_record_error(Active& motion, PumpOutput& out) {
   const std::string& error = motion.observer.record_error();
   if (error.empty() || !motion.info.record_error.empty()) return;
   // The motion goes on: the arm's motion does not depend on its record.
-  motion.info.record_error = "writing the record failed (" + error +
-                             "): it ends early, up to 0.1 s before this was said; the motion goes on. "
-                             "Free space in the server's data directory for the records of the next motions";
+  motion.info.record_error =
+      motion.observer.record_fell_behind()
+          ? "writing the record failed (" + error +
+                "): it ends there; the motion goes on. The disk of the server's data directory stalled or "
+                "is too slow: check it before the next motions"
+          : "writing the record failed (" + error +
+                "): it ends early, up to 0.1 s before this was said; the motion goes on. "
+                "Free space in the server's data directory for the records of the next motions";
   ++record_failures_;
   out.events.push_back({"record_failed", motion.info.id, motion.info.record_error, {}});
 }

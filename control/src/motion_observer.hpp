@@ -36,6 +36,8 @@ class MotionObserver {
                        const std::vector<double>& corner_deviation, const std::vector<int>& increments);
   // Why writing the record failed, or empty (RecordWriter::error()).
   const std::string& record_error() const noexcept { return record_->error(); }
+  // The record ended because the disk did not keep up (RecordWriter::fell_behind()).
+  bool record_fell_behind() const noexcept { return record_->fell_behind(); }
   // An observer's progress event is due: at most ten a second, when the progress moved.
   bool progress_due(double progress, uint64_t cycle, double period_s) noexcept;
 

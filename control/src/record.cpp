@@ -1,22 +1,173 @@
 #include "telerobot/control/record.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <atomic>
+#include <boost/lockfree/spsc_queue.hpp>
 #include <cerrno>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
 #include <cstring>
+#include <mutex>
 #include <system_error>
 
 #include "telerobot/error.hpp"
 
 namespace telerobot::control {
+namespace {
 
-RecordWriter::RecordWriter(const std::filesystem::path& file) : path_(file) {
-  file_ = std::fopen(file.c_str(), "w");
-  if (file_ == nullptr) {
+struct Row {
+  uint64_t cycle;
+  double t_s;
+  int phase;
+  int mode;
+  uint32_t flags;
+  double q_ref[3], q[3], x_ref[3], x[3], u[3];
+};
+
+constexpr std::size_t kWriterStack = 256 * 1024;  // fprintf's needs, not 8 MiB locked by mlockall
+constexpr auto kWriterPeriod = std::chrono::milliseconds(10);
+constexpr std::size_t kFlushRows = 100;  // 0.1 s of a 1 kHz loop
+// How long close() waits for the disk to take the last rows (a healthy one takes
+// milliseconds): the feeder that closes a record at a motion's end must not wait longer.
+constexpr auto kCloseWait = std::chrono::seconds(1);
+
+}  // namespace
+
+struct RecordWriter::Shared {
+  Shared(std::filesystem::path record, std::size_t rows)
+      : path(std::move(record)), queue(rows), capacity(rows) {}
+
+  std::filesystem::path path;
+  boost::lockfree::spsc_queue<Row> queue;
+  std::size_t capacity;
+  std::FILE* file = nullptr;
+  long good_bytes = 0;        // the file's length at the last flush that succeeded
+  std::size_t unflushed = 0;  // rows written since that flush
+  bool io_failed = false;     // the thread's (the constructor's before it starts)
+  // Why the record fails, said once by whoever meets it first: the thread (the file), or the
+  // producer (the queue full). `said` is 1 while the text is written, 2 once it can be read.
+  std::string error;
+  std::atomic<int> said{0};
+  std::atomic<bool> flush_requested{false};
+  bool dropped = false;  // the producer's: a row did not fit, nothing more is queued
+  bool behind = false;   // the producer's: and that is what was said
+  std::mutex mutex;      // for `closing` and the thread's sleep only
+  std::condition_variable wake;
+  bool closing = false;
+  bool finished = false;  // the thread closed the file
+  pthread_t thread{};
+  bool running = false;
+
+  bool say(const std::string& why) {  // true when this is what is said
+    int expected = 0;
+    if (!said.compare_exchange_strong(expected, 1, std::memory_order_acq_rel)) return false;
+    error = why;
+    said.store(2, std::memory_order_release);
+    return true;
+  }
+  // The file failed: nothing more is written, and finish_file() cuts it back to the last good flush.
+  void fail_io(int err) {
+    io_failed = true;
+    say(err != 0 ? std::strerror(err) : "write error");
+  }
+
+  void write_row(const Row& r) {
+    if (io_failed) return;
+    const int written = std::fprintf(
+        file,
+        "%llu,%.3f,%d,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.6f,%.6f,%.6f,%d,%u\n",
+        static_cast<unsigned long long>(r.cycle), r.t_s, r.phase, r.q_ref[0], r.q_ref[1], r.q_ref[2], r.q[0],
+        r.q[1], r.q[2], r.x_ref[0], r.x_ref[1], r.x_ref[2], r.x[0], r.x[1], r.x[2], r.u[0], r.u[1], r.u[2],
+        r.mode, r.flags);
+    if (written < 0) fail_io(errno);
+  }
+
+  void flush_file() {
+    if (io_failed) return;
+    if (std::fflush(file) != 0) {
+      fail_io(errno);
+      return;
+    }
+    good_bytes = std::ftell(file);
+    unflushed = 0;
+  }
+
+  // The thread: every kWriterPeriod, or at once when closing, write what is queued.
+  void run() {
+    std::unique_lock lock(mutex);
+    while (true) {
+      const bool last = closing;  // after closing, nothing more is queued
+      lock.unlock();
+      // One by one, so a row's slot is free again as soon as it is written (consume_all frees
+      // a batch's only at its end, which a stalled write would hold up).
+      for (Row r; queue.pop(r);) {
+        write_row(r);
+        if (++unflushed >= kFlushRows) flush_file();  // a crash or a failure loses at most these
+      }
+      if (flush_requested.exchange(false, std::memory_order_acq_rel) || last) flush_file();
+      if (last) {
+        finish_file();
+        lock.lock();
+        finished = true;
+        wake.notify_all();
+        return;
+      }
+      lock.lock();
+      wake.wait_for(lock, kWriterPeriod, [this] { return closing; });
+    }
+  }
+
+  void finish_file() {
+    // After a failure fclose still tries to write what the buffer holds; whatever it manages
+    // is cut off again below, with anything a failed write left half done.
+    if (std::fclose(file) != 0 && !io_failed) fail_io(errno);
+    file = nullptr;
+    if (io_failed && good_bytes >= 0) {
+      std::error_code ec;  // a device (a test's /dev/full) cannot be cut, and needs not be
+      std::filesystem::resize_file(path, static_cast<std::uintmax_t>(good_bytes), ec);
+    }
+  }
+
+  static void* entry(void* arg) {  // the thread keeps the state alive should close() stop waiting
+    const std::unique_ptr<std::shared_ptr<Shared>> self(static_cast<std::shared_ptr<Shared>*>(arg));
+    (*self)->run();
+    return nullptr;
+  }
+};
+
+RecordWriter::RecordWriter(const std::filesystem::path& file, std::size_t queue_rows)
+    : path_(file), shared_(std::make_shared<Shared>(file, queue_rows)) {
+  Shared& s = *shared_;
+  s.file = std::fopen(file.c_str(), "w");
+  if (s.file == nullptr) {
     throw Error(ErrorKind::internal, "record_failed",
                 "cannot write the record " + file.string() + ": " + std::strerror(errno));
   }
-  std::setvbuf(file_, nullptr, _IOFBF, 1 << 16);
-  if (std::fprintf(file_, "%s\n", kHeader) < 0) fail(errno);
-  flush();  // the header on disk: a record that fails later keeps it
+  std::setvbuf(s.file, nullptr, _IOFBF, 1 << 16);
+  if (std::fprintf(s.file, "%s\n", kHeader) < 0) s.fail_io(errno);
+  s.flush_file();  // the header on disk: a record that fails later keeps it
+  // At normal priority whatever the caller's: the disk's waits are the writer's, not the feeder's.
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  pthread_attr_setstacksize(&attr, kWriterStack);
+  pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
+  pthread_attr_setschedpolicy(&attr, SCHED_OTHER);
+  sched_param sp{};
+  sp.sched_priority = 0;
+  pthread_attr_setschedparam(&attr, &sp);
+  auto* arg = new std::shared_ptr<Shared>(shared_);
+  const int rc = pthread_create(&s.thread, &attr, &Shared::entry, arg);
+  pthread_attr_destroy(&attr);
+  if (rc != 0) {
+    delete arg;
+    std::fclose(s.file);
+    throw Error(ErrorKind::internal, "record_failed",
+                "cannot start writing the record " + file.string() + ": " + std::strerror(rc));
+  }
+  s.running = true;
 }
 
 RecordWriter::~RecordWriter() {
@@ -25,40 +176,69 @@ RecordWriter::~RecordWriter() {
 
 void RecordWriter::write(const rt::Measurement& m, double t_s, RecordPhase phase, const Vec3& x_ref,
                          const Vec3& x) {
-  if (file_ == nullptr || !error_.empty()) return;
-  const int written = std::fprintf(
-      file_,
-      "%llu,%.3f,%d,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.6f,%.6f,%.6f,%d,%u\n",
-      static_cast<unsigned long long>(m.cycle), t_s, static_cast<int>(phase), m.q_ref[0], m.q_ref[1],
-      m.q_ref[2], m.q[0], m.q[1], m.q[2], x_ref.x(), x_ref.y(), x_ref.z(), x.x(), x.y(), x.z(), m.u[0],
-      m.u[1], m.u[2], static_cast<int>(m.mode), m.flags);
-  if (written < 0) fail(errno);
+  Shared& s = *shared_;
+  if (!s.running || s.dropped) return;
+  Row r{};
+  r.cycle = m.cycle;
+  r.t_s = t_s;
+  r.phase = static_cast<int>(phase);
+  r.mode = static_cast<int>(m.mode);
+  r.flags = m.flags;
+  for (std::size_t i = 0; i < 3; ++i) {
+    r.q_ref[i] = m.q_ref[i];
+    r.q[i] = m.q[i];
+    r.u[i] = m.u[i];
+    r.x_ref[i] = x_ref[static_cast<Eigen::Index>(i)];
+    r.x[i] = x[static_cast<Eigen::Index>(i)];
+  }
+  if (!s.queue.push(r)) {
+    // The disk is stalled or too slow: the rows queued so far are written when it takes them,
+    // and the record ends with them, without a gap. Said now: the thread may be stuck.
+    s.dropped = true;
+    s.behind = s.say("more than " + std::to_string(s.capacity) +
+                     " rows waited to be written (the record ends at cycle " + std::to_string(m.cycle) +
+                     "): the disk did not keep up with the control loop");
+  }
 }
 
 void RecordWriter::flush() {
-  if (file_ == nullptr || !error_.empty()) return;
-  if (std::fflush(file_) != 0) {
-    fail(errno);
-    return;
-  }
-  good_bytes_ = std::ftell(file_);
+  shared_->flush_requested.store(true, std::memory_order_release);
 }
 
 void RecordWriter::close() {
-  if (file_ == nullptr) return;
-  flush();
-  // After a failure fclose still tries to write what the buffer holds; whatever it manages
-  // is cut off again below, with anything a failed write left half done.
-  if (std::fclose(file_) != 0 && error_.empty()) fail(errno);
-  file_ = nullptr;
-  if (!error_.empty() && good_bytes_ >= 0) {
-    std::error_code ec;  // a device (a test's /dev/full) cannot be cut, and needs not be
-    std::filesystem::resize_file(path_, static_cast<std::uintmax_t>(good_bytes_), ec);
+  Shared& s = *shared_;
+  if (!s.running) return;
+  {
+    std::lock_guard lock(s.mutex);
+    s.closing = true;
   }
+  s.wake.notify_all();
+  bool finished;
+  {
+    std::unique_lock lock(s.mutex);
+    finished = s.wake.wait_for(lock, kCloseWait, [&s] { return s.finished; });
+  }
+  s.running = false;
+  if (finished) {
+    pthread_join(s.thread, nullptr);
+    return;
+  }
+  // The disk holds the thread: it finishes the file when the disk lets it, on its own.
+  pthread_detach(s.thread);
+  const bool said =
+      s.say("the disk stalled: finishing the record took more than " +
+            std::to_string(std::chrono::duration_cast<std::chrono::seconds>(kCloseWait).count()) +
+            " s; it may end early, and is written out when the disk takes it");
+  s.behind = s.behind || said;
 }
 
-void RecordWriter::fail(int err) {
-  error_ = err != 0 ? std::strerror(err) : "write error";
+bool RecordWriter::fell_behind() const noexcept {
+  return shared_->behind;
+}
+
+const std::string& RecordWriter::error() const noexcept {
+  static const std::string none;
+  return shared_->said.load(std::memory_order_acquire) == 2 ? shared_->error : none;
 }
 
 }  // namespace telerobot::control

@@ -2,8 +2,10 @@
 // writer says why and keeps only whole rows from before the failure; the engine says so in
 // the motion's info and an event, the motion itself goes on, and the next motion's record
 // is written whole.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,6 +16,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "telerobot/control/lockstep.hpp"
@@ -83,33 +86,32 @@ TEST(RecordWriter, AFailedWriteIsSaidAndTheFileKeepsOnlyWholeRowsFromBeforeIt) {
   limit.rlim_cur = kLimit;
   ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &limit), 0);
   std::string error;
-  uint64_t failed_at = 0;
   {
     control::RecordWriter writer(file);
     for (uint64_t cycle = 0; cycle < 5000; ++cycle) {
       writer.write(row(cycle), 0.001 * static_cast<double>(cycle), control::RecordPhase::motion,
                    Vec3(0.2, 0, 0.3), Vec3(0.2, 0, 0.3));
       if (cycle % 100 == 0) writer.flush();
-      if (!writer.error().empty() && failed_at == 0) failed_at = cycle;
     }
+    writer.close();  // everything queued is written, or meets the failure
     error = writer.error();
+    EXPECT_FALSE(writer.fell_behind());  // the file failed, not the disk's pace
     writer.close();
-    EXPECT_EQ(writer.error(), error);  // closing adds nothing after the first failure
+    EXPECT_EQ(writer.error(), error);  // closing again adds nothing
   }
   ::setrlimit(RLIMIT_FSIZE, &old_limit);
   std::signal(SIGXFSZ, old_handler);
 
   EXPECT_EQ(error, std::strerror(EFBIG));
-  EXPECT_GT(failed_at, 0u);
   bool newline = false;
   const std::vector<std::string> lines = lines_of(file, newline);
   expect_whole_rows(lines, newline);
   EXPECT_EQ(cycle_of(lines.at(1)), 0u);
   EXPECT_LE(fs::file_size(file), kLimit);
-  // Every row flushed before the failure is kept: at most the 100 cycles since the last
-  // flush, and those the 64 KB buffer held, are lost.
+  // Every row flushed before the failure is kept: at most the rows since the last flush,
+  // and those the 64 KB buffer held, are lost; the rest, past the limit, are not there.
   EXPECT_GE(lines.size() - 1, 500u);
-  EXPECT_LE(lines.size() - 1, failed_at + 1);
+  EXPECT_LT(lines.size() - 1, 1000u);
   fs::remove(file);
 }
 
@@ -120,6 +122,103 @@ TEST(RecordWriter, AFileThatTakesNothingFailsAtTheFirstFlush) {
   writer.flush();
   writer.close();
   EXPECT_EQ(writer.error(), std::strerror(ENOSPC));
+}
+
+// A disk that stops taking data (here a pipe nobody reads) holds up the record's own thread,
+// never the caller's: write() returns at once whatever the file does, and a disk that falls
+// further behind than the queue ends the record with every row queued before, whole.
+TEST(RecordWriter, AStalledDiskNeverHoldsUpTheWriterAndEndsTheRecordWhenItFallsTooFarBehind) {
+  const fs::path file =
+      fs::temp_directory_path() / ("telerobot-test-record-pipe-" + std::to_string(::getpid()));
+  fs::remove(file);
+  ASSERT_EQ(::mkfifo(file.c_str(), 0600), 0) << std::strerror(errno);
+  const int reader = ::open(file.c_str(), O_RDONLY | O_NONBLOCK);  // opened, never read until the end
+  ASSERT_GE(reader, 0) << std::strerror(errno);
+  constexpr std::size_t kQueue = 2000;
+  std::string drained;
+  std::string error_while_stalled;
+  {
+    control::RecordWriter writer(file, kQueue);
+    // 170 bytes a row: the pipe's 64 KB stall the writing thread after ~400 rows, the queue
+    // fills up, and the rest do not fit.
+    for (uint64_t cycle = 0; cycle < 20000; ++cycle) {
+      writer.write(row(cycle), 0.001 * static_cast<double>(cycle), control::RecordPhase::motion, Vec3::Zero(),
+                   Vec3::Zero());
+      if (cycle % 100 == 0) writer.flush();
+      if (cycle % 1000 == 999) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    // The failure is said while the writing thread still waits for the pipe.
+    for (int i = 0; i < 200 && writer.error().empty(); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    error_while_stalled = writer.error();
+    EXPECT_TRUE(writer.fell_behind());
+    // Now the disk comes back: read everything, while close() writes the rest.
+    const int fd = ::open(file.c_str(), O_RDONLY);  // a reader that reads, before the first goes
+    ASSERT_GE(fd, 0) << std::strerror(errno);
+    std::thread drain([&] {
+      char buf[65536];
+      for (ssize_t n; (n = ::read(fd, buf, sizeof buf)) > 0 || (n < 0 && errno == EINTR);) {
+        if (n > 0) drained.append(buf, static_cast<std::size_t>(n));
+      }
+      ::close(fd);
+    });
+    ::close(reader);
+    writer.close();
+    drain.join();
+    EXPECT_EQ(writer.error(), error_while_stalled);
+  }
+  fs::remove(file);
+  EXPECT_NE(error_while_stalled.find("did not keep up"), std::string::npos) << error_while_stalled;
+  std::vector<std::string> lines;
+  std::istringstream split(drained);
+  for (std::string line; std::getline(split, line);) lines.push_back(line);
+  expect_whole_rows(lines, !drained.empty() && drained.back() == '\n');
+  EXPECT_EQ(cycle_of(lines.at(1)), 0u);
+  // Every row queued is there, and none after: the record ends where the error says, about
+  // the queue's length in.
+  const std::size_t at = error_while_stalled.find("ends at cycle ");
+  ASSERT_NE(at, std::string::npos) << error_while_stalled;
+  EXPECT_EQ(cycle_of(lines.back()) + 1, std::stoull(error_while_stalled.substr(at + 14)));
+  EXPECT_GE(lines.size() - 1, kQueue - 1);
+  EXPECT_LT(lines.size() - 1, 20000u);
+}
+
+// The disk stalls at a motion's end: close() (which the feeder calls) gives up after a
+// second and says so, and the rows follow when the disk takes them.
+TEST(RecordWriter, AStalledDiskHoldsUpClosingASecondAtMostAndTheRowsFollowWhenItTakesThem) {
+  const fs::path file =
+      fs::temp_directory_path() / ("telerobot-test-record-close-" + std::to_string(::getpid()));
+  fs::remove(file);
+  ASSERT_EQ(::mkfifo(file.c_str(), 0600), 0) << std::strerror(errno);
+  const int reader = ::open(file.c_str(), O_RDONLY | O_NONBLOCK);  // holds it open, reads nothing yet
+  ASSERT_GE(reader, 0) << std::strerror(errno);
+  constexpr uint64_t kRows = 1500;  // more than the pipe takes, fewer than the queue
+  std::string error;
+  {
+    control::RecordWriter writer(file);
+    for (uint64_t cycle = 0; cycle < kRows; ++cycle) {
+      writer.write(row(cycle), 0.001 * static_cast<double>(cycle), control::RecordPhase::motion, Vec3::Zero(),
+                   Vec3::Zero());
+    }
+    writer.close();  // returns though the disk takes nothing more
+    error = writer.error();
+    EXPECT_TRUE(writer.fell_behind());
+  }
+  EXPECT_NE(error.find("the disk stalled"), std::string::npos) << error;
+  // The disk comes back: the thread writes the rest and closes the file (the end of the data).
+  std::string drained;
+  char buf[65536];
+  ::fcntl(reader, F_SETFL, 0);  // blocking: read to the end
+  for (ssize_t n; (n = ::read(reader, buf, sizeof buf)) > 0 || (n < 0 && errno == EINTR);) {
+    if (n > 0) drained.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(reader);
+  fs::remove(file);
+  std::vector<std::string> lines;
+  std::istringstream split(drained);
+  for (std::string line; std::getline(split, line);) lines.push_back(line);
+  expect_whole_rows(lines, !drained.empty() && drained.back() == '\n');
+  EXPECT_EQ(lines.size() - 1, kRows);
 }
 
 TEST(MotionRecord, AMotionWhoseRecordCannotBeWrittenGoesOnSaysWhyAndTheNextIsRecordedWhole) {
@@ -180,6 +279,71 @@ TEST(MotionRecord, AMotionWhoseRecordCannotBeWrittenGoesOnSaysWhyAndTheNextIsRec
     ASSERT_TRUE(first.has_value());
     EXPECT_NE(first->record_error.find(std::strerror(ENOSPC)), std::string::npos);
   }
+  fs::remove_all(options.records_dir);
+}
+
+// The disk of the records stalls during a motion (here the record is a pipe read only once
+// the failure is said): the feeder never waits for it, the motion ends as planned, the
+// failure is said once, while the motion runs, with what to check, and the record holds every
+// row queued before, whole.
+TEST(MotionRecord, AMotionWhoseDiskStallsEndsAsPlannedAndSaysItsRecordEndsWhereTheDiskFellBehind) {
+  control::EngineOptions options;
+  options.records_dir =
+      fs::temp_directory_path() / ("telerobot-test-record-stall-" + std::to_string(::getpid()));
+  options.motion_info_codec = wire::motion_info_codec();
+  fs::remove_all(options.records_dir);
+
+  const arm::RobotConfig config = robot();
+  planner::MotionRequest request;
+  request.mode = planner::Mode::high;
+  request.velocity_m_s = 0.005;  // 14 s of motion: more rows than the queue holds
+  request.allowance_m = 0.002;
+  const Vec3 start = arm::Kinematics(config).forward(config.home);
+  request.waypoints = {start, start + Vec3(0.06, 0.0, -0.04)};
+
+  control::LockstepSystem system(config, options, config.home);
+  const fs::path file = options.records_dir / "m-000001.csv";
+  ASSERT_EQ(::mkfifo(file.c_str(), 0600), 0) << std::strerror(errno);
+  const int reader = ::open(file.c_str(), O_RDONLY | O_NONBLOCK);
+  ASSERT_GE(reader, 0) << std::strerror(errno);
+  std::string drained;
+  std::thread drain;
+  std::vector<control::Event> failures;
+  bool running_when_said = false;
+  auto collect = [&](const control::PumpOutput& out) {
+    for (const auto& e : out.events) {
+      if (e.event != "record_failed") continue;
+      failures.push_back(e);
+      const auto now = system.engine().motion(*e.motion_id);
+      running_when_said = now && now->status == control::MotionStatus::running;
+      if (drain.joinable()) continue;
+      drain = std::thread([&] {  // the disk comes back
+        ::fcntl(reader, F_SETFL, 0);
+        char buf[65536];
+        for (ssize_t n; (n = ::read(reader, buf, sizeof buf)) > 0 || (n < 0 && errno == EINTR);) {
+          if (n > 0) drained.append(buf, static_cast<std::size_t>(n));
+        }
+      });
+    }
+  };
+  const control::MotionInfo info = system.run(request, 120.0, collect);
+  if (drain.joinable()) drain.join();  // to the end of the file: the record is closed
+  ::close(reader);
+  EXPECT_EQ(info.status, control::MotionStatus::done) << info.message;
+  ASSERT_EQ(failures.size(), 1u);
+  EXPECT_TRUE(running_when_said);
+  EXPECT_EQ(failures[0].message, info.record_error);
+  EXPECT_NE(info.record_error.find("the disk did not keep up"), std::string::npos) << info.record_error;
+  EXPECT_NE(info.record_error.find("check it"), std::string::npos) << info.record_error;
+  EXPECT_EQ(info.record_error.find("Free space"), std::string::npos) << info.record_error;
+  EXPECT_EQ(system.engine().record_failures(), 1u);
+  ASSERT_TRUE(info.summary.has_value());  // the summary is the loop's, not the record's
+  EXPECT_GT(info.summary->completion_time_s, 14.0);
+  std::vector<std::string> lines;
+  std::istringstream split(drained);
+  for (std::string line; std::getline(split, line);) lines.push_back(line);
+  expect_whole_rows(lines, !drained.empty() && drained.back() == '\n');
+  EXPECT_GE(lines.size() - 1, control::RecordWriter::kDefaultQueueRows - 1);
   fs::remove_all(options.records_dir);
 }
 

@@ -1,8 +1,14 @@
 #pragma once
 // The data file of a motion (the paper's NRT7): one CSV row per control cycle, written
-// while the motion runs and flushed often, so a crash loses at most a few milliseconds.
-#include <cstdio>
+// while the motion runs and flushed often, so a crash loses at most a fraction of a second.
+//
+// The rows are queued (a lock-free single-producer queue, allocated when the record is
+// opened) and written by a thread of the record's own, at normal priority: the feeder that
+// calls write() every cycle never waits for the disk, so a slow or stalled disk cannot starve
+// the control loop of samples. A disk that falls further behind than the queue holds ends
+// the record, as a full disk does.
 #include <filesystem>
+#include <memory>
 #include <string>
 
 #include "telerobot/control/types.hpp"
@@ -16,31 +22,42 @@ class RecordWriter {
  public:
   static constexpr const char* kHeader =
       "cycle,t,phase,q_ref_1,q_ref_2,q_ref_3,q_1,q_2,q_3,x_ref,y_ref,z_ref,x,y,z,u_1,u_2,u_3,mode,flags";
+  // Rows the queue holds: 8 s of a 1 kHz loop (1.2 MB).
+  static constexpr std::size_t kDefaultQueueRows = 8192;
 
-  // Opens (truncates) the file and writes the header. Throws Error(internal) on failure.
-  explicit RecordWriter(const std::filesystem::path& file);
+  // Opens (truncates) the file, writes the header and flushes it, and starts the writing
+  // thread. Throws Error(internal) on failure.
+  explicit RecordWriter(const std::filesystem::path& file, std::size_t queue_rows = kDefaultQueueRows);
   ~RecordWriter();
   RecordWriter(const RecordWriter&) = delete;
   RecordWriter& operator=(const RecordWriter&) = delete;
 
-  // `t_s` is the time since the motion started.
+  // Queues a row; never blocks, allocates or makes a system call. `t_s` is the time since
+  // the motion started.
   void write(const rt::Measurement& m, double t_s, RecordPhase phase, const Vec3& x_ref, const Vec3& x);
+  // Asks for the rows queued so far to be flushed to the file (by the writing thread, within
+  // about 10 ms); never blocks.
   void flush();
+  // Writes what is queued, flushes, closes the file and stops the thread: returns once the
+  // record is whole on disk (or has failed), or after 1 s of a stalled disk, which is then
+  // the error (the thread finishes the file when the disk lets it).
   void close();
   const std::filesystem::path& path() const noexcept { return path_; }
-  // Why writing the file failed (the disk full, an I/O error: strerror's text), or empty.
-  // From the first failed write or flush on, nothing more is written; once closed, the file
-  // holds the rows of the last flush before the failure (at most 100 cycles earlier), whole,
-  // and never a later row after a gap.
-  const std::string& error() const noexcept { return error_; }
+  // Why the record ends early, or empty; said as soon as it is met, and never changed:
+  // - the file failed (the disk full, an I/O error: strerror's text): nothing more is
+  //   written, and once closed the file holds the rows of the last flush before the failure
+  //   (at most about 0.1 s earlier), whole;
+  // - the queue was full, or close() gave up waiting (the disk stalled or too slow): the rows
+  //   queued before are written when the disk takes them, and the record ends with them.
+  // Either way the file never holds a row after a gap.
+  const std::string& error() const noexcept;
+  // The error is the second kind: the disk did not keep up. For the caller of write() only.
+  bool fell_behind() const noexcept;
 
  private:
-  void fail(int err);
-
+  struct Shared;
   std::filesystem::path path_;
-  std::FILE* file_ = nullptr;
-  std::string error_;
-  long good_bytes_ = 0;  // the file's length at the last flush that succeeded
+  std::shared_ptr<Shared> shared_;  // the thread's too
 };
 
 }  // namespace telerobot::control
