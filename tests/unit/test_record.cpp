@@ -43,16 +43,19 @@ rt::Measurement row(uint64_t cycle) {
   return m;
 }
 
-std::vector<std::string> lines_of(const fs::path& file, bool& ends_with_newline) {
-  std::ifstream in(file, std::ios::binary);
-  std::stringstream text;
-  text << in.rdbuf();
-  const std::string s = text.str();
+std::vector<std::string> lines_of_text(const std::string& s, bool& ends_with_newline) {
   ends_with_newline = !s.empty() && s.back() == '\n';
   std::vector<std::string> lines;
   std::istringstream split(s);
   for (std::string line; std::getline(split, line);) lines.push_back(line);
   return lines;
+}
+
+std::vector<std::string> lines_of(const fs::path& file, bool& ends_with_newline) {
+  std::ifstream in(file, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  return lines_of_text(text.str(), ends_with_newline);
 }
 
 uint64_t cycle_of(const std::string& line) {
@@ -169,10 +172,9 @@ TEST(RecordWriter, AStalledDiskNeverHoldsUpTheWriterAndEndsTheRecordWhenItFallsT
   }
   fs::remove(file);
   EXPECT_NE(error_while_stalled.find("did not keep up"), std::string::npos) << error_while_stalled;
-  std::vector<std::string> lines;
-  std::istringstream split(drained);
-  for (std::string line; std::getline(split, line);) lines.push_back(line);
-  expect_whole_rows(lines, !drained.empty() && drained.back() == '\n');
+  bool newline = false;
+  const std::vector<std::string> lines = lines_of_text(drained, newline);
+  expect_whole_rows(lines, newline);
   EXPECT_EQ(cycle_of(lines.at(1)), 0u);
   // Every row queued is there, and none after: the record ends where the error says, about
   // the queue's length in.
@@ -214,10 +216,9 @@ TEST(RecordWriter, AStalledDiskHoldsUpClosingASecondAtMostAndTheRowsFollowWhenIt
   }
   ::close(reader);
   fs::remove(file);
-  std::vector<std::string> lines;
-  std::istringstream split(drained);
-  for (std::string line; std::getline(split, line);) lines.push_back(line);
-  expect_whole_rows(lines, !drained.empty() && drained.back() == '\n');
+  bool newline = false;
+  const std::vector<std::string> lines = lines_of_text(drained, newline);
+  expect_whole_rows(lines, newline);
   EXPECT_EQ(lines.size() - 1, kRows);
 }
 
@@ -339,10 +340,9 @@ TEST(MotionRecord, AMotionWhoseDiskStallsEndsAsPlannedAndSaysItsRecordEndsWhereT
   EXPECT_EQ(system.engine().record_failures(), 1u);
   ASSERT_TRUE(info.summary.has_value());  // the summary is the loop's, not the record's
   EXPECT_GT(info.summary->completion_time_s, 14.0);
-  std::vector<std::string> lines;
-  std::istringstream split(drained);
-  for (std::string line; std::getline(split, line);) lines.push_back(line);
-  expect_whole_rows(lines, !drained.empty() && drained.back() == '\n');
+  bool newline = false;
+  const std::vector<std::string> lines = lines_of_text(drained, newline);
+  expect_whole_rows(lines, newline);
   EXPECT_GE(lines.size() - 1, control::RecordWriter::kDefaultQueueRows - 1);
   fs::remove_all(options.records_dir);
 }
