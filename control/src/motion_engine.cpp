@@ -398,8 +398,8 @@ void MotionEngine::note_record_error(Active& motion, PumpOutput& out) {
   motion.info.record_error =
       motion.observer.record_fell_behind()
           ? "writing the record failed (" + error +
-                "): it ends there; the motion goes on. The disk of the server's data directory stalled or "
-                "is too slow: check it before the next motions"
+                "); the motion goes on. The disk of the server's data directory stalled or is too slow: "
+                "check it before the next motions"
           : "writing the record failed (" + error +
                 "): it ends early, up to 0.1 s before this was said; the motion goes on. "
                 "Free space in the server's data directory for the records of the next motions";

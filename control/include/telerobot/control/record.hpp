@@ -32,8 +32,8 @@ class RecordWriter {
   RecordWriter(const RecordWriter&) = delete;
   RecordWriter& operator=(const RecordWriter&) = delete;
 
-  // Queues a row; never blocks, allocates or makes a system call. `t_s` is the time since
-  // the motion started.
+  // Queues a row; never blocks or makes a system call, and allocates only once, for the
+  // error, should the queue be full. `t_s` is the time since the motion started.
   void write(const rt::Measurement& m, double t_s, RecordPhase phase, const Vec3& x_ref, const Vec3& x);
   // Asks for the rows queued so far to be flushed to the file (by the writing thread, within
   // about 10 ms); never blocks.
