@@ -42,7 +42,9 @@ integration() {  # dir suites...
   for suite in "$@"; do
     log "integration $suite against $dir/bin/telerobotd"
     rm -f "$dir/server-$suite.log"
-    TELEROBOTD="$root/$dir/bin/telerobotd" TELEROBOTCTL="$root/$normal/bin/telerobotctl" TELEROBOT_SOURCE_DIR="$root" \
+    local ubsan=$UBSAN_OPTIONS  # estop_reach runs telerobotd out of descriptors: see the file
+    [ "$suite" = estop_reach ] && ubsan="$ubsan:suppressions=$root/tests/sanitizers/ubsan-fd-exhaustion.supp"
+    UBSAN_OPTIONS=$ubsan TELEROBOTD="$root/$dir/bin/telerobotd" TELEROBOTCTL="$root/$normal/bin/telerobotctl" TELEROBOT_SOURCE_DIR="$root" \
       TELEROBOT_SERVER_LOG="$root/$dir/server-$suite.log" timeout -k 10 600 node --test "tests/integration/$suite.test.mjs" >"$dir/integration-$suite.log" 2>&1 \
       || { failed=1; log "FAILED: $suite (log: $dir/integration-$suite.log)"; tail -60 "$dir/integration-$suite.log"
         grep -E -A30 "ERROR: |runtime error|WARNING: ThreadSanitizer|SUMMARY: " "$dir/server-$suite.log" | head -80; }
