@@ -50,7 +50,8 @@ int main(int argc, char** argv) {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
     if (!csv_file.empty()) {
       const auto record = system.engine().record_path(info.id);
-      if (record) fs::copy_file(*record, csv_file, fs::copy_options::overwrite_existing);
+      if (record && fs::exists(*record))
+        fs::copy_file(*record, csv_file, fs::copy_options::overwrite_existing);
     }
     wire::json out = info.summary ? wire::to_json(*info.summary) : wire::json::object();
     if (!info.message.empty()) out["message"] = info.message;

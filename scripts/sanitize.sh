@@ -65,7 +65,7 @@ run() {  # kind
   if [ "$kind" = asan ]; then
     targets+=(fuzz_http fuzz_stream fuzz_motion fuzz_frames fuzz_paths)
   else
-    units=(test_fifo test_supervision test_motion_start test_control_loop test_record)
+    units=(test_fifo test_supervision test_motion_start test_control_loop test_record test_motion_history)
     targets+=("${units[@]}")
   fi
   cmake --build "$dir" -j "$jobs" --target "${targets[@]}"

@@ -136,11 +136,16 @@ void Controller::step(std::size_t cycles) {
   if (!impl_->options.lockstep) return;
   PumpOutput out;
   for (std::size_t k = 0; k < cycles; ++k) {
+    bool ended = false;
     {
       std::lock_guard lock(impl_->mutex);
+      const bool was_busy = impl_->engine.busy();
       impl_->engine.pump(out);
+      ended = was_busy && !impl_->engine.busy();
       impl_->local.loop.cycle(rt::CycleTiming{});
     }
+    // In lockstep a motion's summary is on disk when the step that ends it returns.
+    if (ended) impl_->engine.settle_history(std::chrono::seconds(10));
     impl_->lockstep_cycles.fetch_add(1, std::memory_order_relaxed);
     impl_->rounds.fetch_add(1, std::memory_order_relaxed);
     impl_->deliver(out);

@@ -1,5 +1,7 @@
 #include "telerobot/control/lockstep.hpp"
 
+#include <chrono>
+
 #include "telerobot/error.hpp"
 
 namespace telerobot::control {
@@ -10,9 +12,17 @@ LockstepSystem::LockstepSystem(const arm::RobotConfig& robot, EngineOptions opti
       engine_(robot, *local_.fifos, std::move(options), local_.loop.setpoint()),
       period_s_(robot.control_period_s) {}
 
+namespace {
+// In lockstep everything happens in step: a motion that ends has its summary on disk and the
+// retention applied before the step returns.
+constexpr std::chrono::seconds kSettle{10};
+}  // namespace
+
 void LockstepSystem::step(PumpOutput* out) {
   PumpOutput scratch;
+  const bool was_busy = engine_.busy();
   engine_.pump(out != nullptr ? *out : scratch);
+  if (was_busy && !engine_.busy()) engine_.settle_history(kSettle);
   local_.loop.cycle(rt::CycleTiming{});
 }
 
@@ -30,6 +40,7 @@ MotionInfo LockstepSystem::run(const planner::MotionRequest& request, double max
     if (observer) observer(out);
   }
   if (engine_.busy()) engine_.finish_all("timed out in lockstep", out);
+  engine_.settle_history(kSettle);
   return *engine_.motion(started.id);
 }
 

@@ -449,7 +449,7 @@ StateSnapshot MotionEngine::state() const {
 }
 
 std::vector<MotionInfo> MotionEngine::motions() const {
-  std::vector<MotionInfo> out(history_.entries().begin(), history_.entries().end());
+  std::vector<MotionInfo> out = history_.entries();
   if (active_) out.push_back(active_->info);
   return out;
 }
@@ -460,10 +460,9 @@ std::optional<MotionInfo> MotionEngine::motion(const std::string& id) const {
 }
 
 std::optional<std::filesystem::path> MotionEngine::record_path(const std::string& id) const {
+  // No file operation here, under the engine's lock: the caller finds whether it is there.
   if (!motion(id)) return std::nullopt;
-  const auto path = history_.record_file(id);
-  if (!std::filesystem::exists(path)) return std::nullopt;
-  return path;
+  return history_.record_file(id);
 }
 
 }  // namespace telerobot::control

@@ -13,6 +13,7 @@
 #include <mutex>
 #include <system_error>
 
+#include "io_thread.hpp"
 #include "telerobot/error.hpp"
 
 namespace telerobot::control {
@@ -27,12 +28,13 @@ struct Row {
   double q_ref[3], q[3], x_ref[3], x[3], u[3];
 };
 
-constexpr std::size_t kWriterStack = 256 * 1024;  // fprintf's needs, not 8 MiB locked by mlockall
 constexpr auto kWriterPeriod = std::chrono::milliseconds(10);
 constexpr std::size_t kFlushRows = 100;  // 0.1 s of a 1 kHz loop
 // How long close() waits for the disk to take the last rows (a healthy one takes
 // milliseconds): the feeder that closes a record at a motion's end must not wait longer.
 constexpr auto kCloseWait = std::chrono::seconds(1);
+// How long the constructor waits for the file to be created, for the same reason.
+constexpr auto kOpenWait = std::chrono::seconds(1);
 
 }  // namespace
 
@@ -57,7 +59,10 @@ struct RecordWriter::Shared {
   std::mutex mutex;      // for `closing` and the thread's sleep only
   std::condition_variable wake;
   bool closing = false;
-  bool finished = false;  // the thread closed the file
+  bool finished = false;   // the thread closed the file
+  bool opened = false;     // the thread created the file and wrote its header
+  int open_errno = 0;      // or failed to create it
+  bool abandoned = false;  // the constructor gave up waiting for the file to be created
   pthread_t thread{};
   bool running = false;
 
@@ -120,6 +125,39 @@ struct RecordWriter::Shared {
     }
   }
 
+  // Creates the file and writes its header, then tells the constructor: true to go on writing.
+  bool open_file() {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    const int err = f == nullptr ? (errno != 0 ? errno : EIO) : 0;
+    const auto refused = [&] {  // under `mutex`
+      if (!abandoned) return false;
+      // The constructor gave up and the motion was refused: leave no file it would be listed by.
+      if (f != nullptr) {
+        std::fclose(f);
+        file = nullptr;
+        std::error_code ec;
+        std::filesystem::remove(path, ec);
+      }
+      return true;
+    };
+    {
+      std::lock_guard lock(mutex);
+      if (refused()) return false;
+    }
+    if (f != nullptr) {
+      file = f;
+      std::setvbuf(file, nullptr, _IOFBF, 1 << 16);
+      if (std::fprintf(file, "%s\n", kHeader) < 0) fail_io(errno);
+      flush_file();  // the header on disk: a record that fails later keeps it
+    }
+    std::lock_guard lock(mutex);
+    if (refused()) return false;
+    opened = f != nullptr;
+    open_errno = err;
+    wake.notify_all();
+    return f != nullptr;
+  }
+
   void finish_file() {
     // After a failure fclose still tries to write what the buffer holds; whatever it manages
     // is cut off again below, with anything a failed write left half done.
@@ -133,7 +171,7 @@ struct RecordWriter::Shared {
 
   static void* entry(void* arg) {  // the thread keeps the state alive should close() stop waiting
     const std::unique_ptr<std::shared_ptr<Shared>> self(static_cast<std::shared_ptr<Shared>*>(arg));
-    (*self)->run();
+    if ((*self)->open_file()) (*self)->run();
     return nullptr;
   }
 };
@@ -141,31 +179,31 @@ struct RecordWriter::Shared {
 RecordWriter::RecordWriter(const std::filesystem::path& file, std::size_t queue_rows)
     : path_(file), shared_(std::make_shared<Shared>(file, queue_rows)) {
   Shared& s = *shared_;
-  s.file = std::fopen(file.c_str(), "w");
-  if (s.file == nullptr) {
-    throw Error(ErrorKind::internal, "record_failed",
-                "cannot write the record " + file.string() + ": " + std::strerror(errno));
-  }
-  std::setvbuf(s.file, nullptr, _IOFBF, 1 << 16);
-  if (std::fprintf(s.file, "%s\n", kHeader) < 0) s.fail_io(errno);
-  s.flush_file();  // the header on disk: a record that fails later keeps it
-  // At normal priority whatever the caller's: the disk's waits are the writer's, not the feeder's.
-  pthread_attr_t attr;
-  pthread_attr_init(&attr);
-  pthread_attr_setstacksize(&attr, kWriterStack);
-  pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
-  pthread_attr_setschedpolicy(&attr, SCHED_OTHER);
-  sched_param sp{};
-  sp.sched_priority = 0;
-  pthread_attr_setschedparam(&attr, &sp);
+  // The thread opens the file too: creating it on a stalled disk holds up the thread, not
+  // the caller (who holds the engine's lock) for more than kOpenWait.
   auto* arg = new std::shared_ptr<Shared>(shared_);
-  const int rc = pthread_create(&s.thread, &attr, &Shared::entry, arg);
-  pthread_attr_destroy(&attr);
+  const int rc = start_io_thread(s.thread, &Shared::entry, arg);
   if (rc != 0) {
     delete arg;
-    std::fclose(s.file);
     throw Error(ErrorKind::internal, "record_failed",
                 "cannot start writing the record " + file.string() + ": " + std::strerror(rc));
+  }
+  std::unique_lock lock(s.mutex);
+  if (!s.wake.wait_for(lock, kOpenWait, [&s] { return s.opened || s.open_errno != 0; })) {
+    s.abandoned = true;  // the thread removes the file should it ever create it
+    lock.unlock();
+    pthread_detach(s.thread);
+    throw Error(ErrorKind::unavailable, "record_failed",
+                "cannot create the record " + file.string() + ": the disk did not answer within " +
+                    std::to_string(std::chrono::duration_cast<std::chrono::seconds>(kOpenWait).count()) +
+                    " s. Check the disk of the server's data directory, then try again");
+  }
+  const int err = s.open_errno;
+  lock.unlock();
+  if (err != 0) {
+    pthread_join(s.thread, nullptr);
+    throw Error(ErrorKind::internal, "record_failed",
+                "cannot write the record " + file.string() + ": " + std::strerror(err));
   }
   s.running = true;
 }

@@ -72,9 +72,15 @@ test('records are retained by bytes as well as by count; the newest are kept', a
     await waitIdle();
   }
   const dir = path.join(s.dataDir, 'records');
-  const files = fs.readdirSync(dir).filter((f) => f.endsWith('.csv'));
+  // The history's thread applies the retention by bytes once it has counted a motion's files,
+  // just after the motion ends: wait until the files are those of the motions listed.
+  const csvs = () => fs.readdirSync(dir).filter((f) => f.endsWith('.csv')).map((f) => f.slice(0, -4)).sort();
+  const listing = async () => (await api(s, 'GET', '/api/v1/motions', { token: TOKENS.observer })).json.motions.map((m) => m.id).sort();
+  let listed = await listing();
+  for (const t0 = Date.now(); JSON.stringify(csvs()) !== JSON.stringify(listed) && Date.now() - t0 < 3000; listed = await listing()) await sleep(20);
+  const files = csvs();
+  assert.deepEqual(files, listed, 'the records on disk are those listed');
   const bytes = fs.readdirSync(dir).reduce((acc, f) => acc + fs.statSync(path.join(dir, f)).size, 0);
-  const listed = (await api(s, 'GET', '/api/v1/motions', { token: TOKENS.observer })).json.motions.map((m) => m.id);
   console.log(`retention_bytes 600000: ${files.length} records of 5 kept, ${bytes} bytes on disk`);
   assert.ok(bytes <= 600000 + 250000, `bytes on disk ${bytes}`);
   assert.ok(files.length < 5 && files.length >= 1);

@@ -4,7 +4,9 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawnSync } from 'node:child_process';
-import { startServer, api, openStream, TOKENS, PAPER_PATH, sleep } from './lib/server.mjs';
+import fs from 'node:fs';
+import path from 'node:path';
+import { startServer, api, openStream, TOKENS, PAPER_PATH, sleep, waitIdle } from './lib/server.mjs';
 import { expectSchema } from './lib/schemas.mjs';
 
 const op = TOKENS.operator;
@@ -12,7 +14,7 @@ const op = TOKENS.operator;
 async function waitMotion(s, id, done, timeoutMs = 30000) {
   const t0 = Date.now();
   for (;;) {
-    const r = await api(s, 'GET', `/api/v1/motions/${id}`, { token: op });
+    const r = await api(s, 'GET', `/api/v1/motions/${id}`, { token: op, timeoutMs: 10000 });
     if (done(r.json)) return r.json;
     if (Date.now() - t0 > timeoutMs) throw new Error(`motion ${id}: ${JSON.stringify(r.json)}`);
     await sleep(100);
@@ -168,7 +170,9 @@ test('a full disk: the motion goes on and says its record ends early; the record
     const rec = await api(s, 'GET', `/api/v1/motions/${m.json.id}/record.csv`, { token: TOKENS.observer });
     assert.equal(rec.status, 200);
     assert.equal(rec.headers['x-record-complete'], 'false');
-    assert.equal(rec.headers['x-record-error'], info.record_error);
+    // (the history's thread adds "its summary could not be saved" when the disk refuses that
+    // too, which may come after the motion was listed as done)
+    assert.ok(rec.headers['x-record-error'].startsWith(info.record_error), rec.headers['x-record-error']);
     const f = recordFigures(rec.body); // whole rows only, every column
     assert.equal(f.gaps, 0, 'no row after a gap');
     assert.ok(f.rows > 100 && f.rows * 150 < FULL_DISK_KB * 1024, `${f.rows} rows: what fitted`);
@@ -189,5 +193,74 @@ test('a full disk: the motion goes on and says its record ends early; the record
   } finally {
     watcher.close();
     assert.equal(await s.stop(), 0);
+  }
+});
+
+// A disk that stalls when a motion ends (its summary file is a FIFO nobody reads yet: opening
+// it to write waits, as a hung disk does). The motion's end must not hold the controller: the
+// state answers, every connection's requests are served, E-STOP is answered, and the arm
+// moves again; the summary is written when the disk takes it, and SIGTERM still ends the
+// server.
+test('a disk that stalls at a motion\'s end holds up nothing: state, E-STOP and the next motion are answered at once', async () => {
+  const s = await startServer();
+  try {
+    const records = path.join(s.dataDir, 'records');
+    const fifo = path.join(records, 'm-000001.json');
+    assert.equal(spawnSync('mkfifo', [fifo]).status, 0, 'mkfifo');
+    assert.equal((await api(s, 'POST', '/api/v1/lock', { token: op, body: {} })).status, 200);
+    const short = { mode: 'high', waypoints: [[0.227, 0.034, 0.36], [0.237, 0.034, 0.36]], velocity: 0.02 };
+    const m = await api(s, 'POST', '/api/v1/motions', { token: op, body: short });
+    assert.equal(m.status, 201, m.body);
+    assert.equal(m.json.id, 'm-000001');
+    const done = await waitMotion(s, m.json.id, (j) => j.status !== 'queued' && j.status !== 'running');
+    assert.equal(done.status, 'done');
+    // More requests than the server has I/O threads, each of which needs the controller.
+    const t0 = Date.now();
+    const answers = await Promise.all([
+      ...Array.from({ length: 6 }, () => api(s, 'GET', '/api/v1/state', { token: TOKENS.observer, timeoutMs: 3000 })),
+      api(s, 'GET', '/api/v1/motions', { token: TOKENS.observer, timeoutMs: 3000 }),
+    ]);
+    for (const a of answers) assert.equal(a.status, 200, a.body);
+    const listed = answers.at(-1).json.motions.find((x) => x.id === m.json.id);
+    assert.equal(listed?.status, 'done', 'listed from memory while its summary waits for the disk');
+    const estop = await api(s, 'POST', '/api/v1/estop', { token: op, timeoutMs: 3000 });
+    assert.equal(estop.status, 200, estop.body);
+    assert.equal(estop.json.controller, 'estop');
+    const answeredMs = Date.now() - t0;
+    assert.equal((await api(s, 'POST', '/api/v1/reset', { token: op, timeoutMs: 3000 })).status, 200);
+    await waitIdle(s);
+    const next = await api(s, 'POST', '/api/v1/motions', { token: op, timeoutMs: 3000, body: { ...short, waypoints: [...short.waypoints].reverse() } });
+    assert.equal(next.status, 201, next.body);
+    const nextDone = await waitMotion(s, next.json.id, (j) => j.status !== 'queued' && j.status !== 'running');
+    assert.equal(nextDone.status, 'done');
+    const record = await api(s, 'GET', `/api/v1/motions/${m.json.id}/record.csv`, { token: TOKENS.observer, timeoutMs: 3000 });
+    assert.equal(record.status, 200);
+    assert.equal(record.headers['x-record-complete'], 'true');
+    // The disk comes back: the first summary, then the second, are written.
+    const summary = JSON.parse(fs.readFileSync(fifo, 'utf8'));
+    assert.equal(summary.id, m.json.id);
+    assert.equal(summary.status, 'done');
+    const second = path.join(records, `${next.json.id}.json`);
+    for (const t1 = Date.now(); !fs.existsSync(second) && Date.now() - t1 < 5000;) await sleep(50);
+    assert.equal(JSON.parse(fs.readFileSync(second, 'utf8')).id, next.json.id);
+    console.log(`stalled summary: 6 states, the list and E-STOP answered in ${answeredMs} ms; next motion ${nextDone.status}; summaries written once the disk took them`);
+
+    // Stalled again, then SIGTERM: the server ends all the same, in a bounded time.
+    const fifo3 = path.join(records, 'm-000003.json');
+    assert.equal(spawnSync('mkfifo', [fifo3]).status, 0, 'mkfifo');
+    const third = await api(s, 'POST', '/api/v1/motions', { token: op, timeoutMs: 3000, body: short });
+    assert.equal(third.status, 201, third.body);
+    assert.equal(third.json.id, 'm-000003');
+    await waitMotion(s, third.json.id, (j) => j.status !== 'queued' && j.status !== 'running');
+    const t2 = Date.now();
+    assert.equal(await s.stop({ keep: true }), 0, 'SIGTERM: exit 0');
+    const stopMs = Date.now() - t2;
+    assert.ok(stopMs < 8000, `stopped in ${stopMs} ms`);
+    console.log(`SIGTERM with a stalled summary: exit 0 in ${stopMs} ms`);
+  } finally {
+    // A server wedged by the disk would not end on SIGTERM.
+    const killer = setTimeout(() => s.proc.kill('SIGKILL'), 10000);
+    await s.stop();
+    clearTimeout(killer);
   }
 });

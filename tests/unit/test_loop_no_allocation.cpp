@@ -89,6 +89,7 @@ TEST(LoopNoAllocation, LockstepCyclesAllocateNothingDuringAMotion) {
   }
   EXPECT_FALSE(system.engine().busy());
   EXPECT_EQ(g_loop_allocations.load(), 0u);
+  system.engine().settle_history(std::chrono::seconds(10));  // its summary written, by its thread
   std::filesystem::remove_all(options.records_dir);
 }
 

@@ -10,10 +10,12 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -22,6 +24,7 @@
 #include "telerobot/control/lockstep.hpp"
 #include "telerobot/control/motion_history.hpp"
 #include "telerobot/control/record.hpp"
+#include "telerobot/error.hpp"
 #include "telerobot/wire/json_io.hpp"
 
 using namespace telerobot;
@@ -222,6 +225,50 @@ TEST(RecordWriter, AStalledDiskHoldsUpClosingASecondAtMostAndTheRowsFollowWhenIt
   EXPECT_EQ(lines.size() - 1, kRows);
 }
 
+TEST(RecordWriter, ARecordTheDiskDoesNotCreateWithinASecondIsRefusedAndLeavesNoFile) {
+  // Opening a FIFO nobody reads to write blocks, as creating a file on a stalled disk does.
+  const fs::path file =
+      fs::temp_directory_path() / ("telerobot-test-record-open-" + std::to_string(::getpid()));
+  fs::remove(file);
+  ASSERT_EQ(::mkfifo(file.c_str(), 0600), 0) << std::strerror(errno);
+  std::packaged_task<std::string()> open_it([&file] {
+    try {
+      control::RecordWriter writer(file);
+      return std::string("opened");
+    } catch (const Error& e) {
+      return e.code() + " " + std::to_string(static_cast<int>(e.kind())) + ": " + e.what();
+    }
+  });
+  auto said = open_it.get_future();
+  const auto began = std::chrono::steady_clock::now();
+  std::thread opener(std::move(open_it));
+  const bool in_time = said.wait_for(std::chrono::seconds(5)) == std::future_status::ready;
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+  // The disk answers: the writer's thread gets the file and, the record refused, removes it.
+  const int reader = ::open(file.c_str(), O_RDONLY);
+  ASSERT_GE(reader, 0) << std::strerror(errno);
+  opener.join();
+  ASSERT_TRUE(in_time) << "the constructor waited for the disk";
+  const std::string error = said.get();
+  EXPECT_GE(waited, 0.9);
+  EXPECT_EQ(error.rfind("record_failed " + std::to_string(static_cast<int>(ErrorKind::unavailable)), 0), 0u)
+      << error;
+  EXPECT_NE(error.find("did not answer within 1 s"), std::string::npos) << error;
+  EXPECT_NE(error.find("Check the disk"), std::string::npos) << error;
+  std::string got;
+  char buf[4096];
+  for (ssize_t n; (n = ::read(reader, buf, sizeof buf)) > 0;) got.append(buf, static_cast<std::size_t>(n));
+  ::close(reader);
+  EXPECT_EQ(got, "") << "a refused record is not written";
+  bool gone = false;
+  for (int i = 0; i < 500 && !gone; ++i) {
+    gone = !fs::exists(file);
+    if (!gone) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_TRUE(gone) << "the refused record's file is left";
+  fs::remove(file);
+}
+
 TEST(MotionRecord, AMotionWhoseRecordCannotBeWrittenGoesOnSaysWhyAndTheNextIsRecordedWhole) {
   control::EngineOptions options;
   options.records_dir =
@@ -358,6 +405,7 @@ TEST(MotionRecord, ASummaryTheDiskCannotTakeIsSaidInTheMotionKeptInMemory) {
   std::ofstream(history.record_file(info.id)) << control::RecordWriter::kHeader << "\n";
   fs::create_symlink("/dev/full", dir / (info.id + ".json"));
   history.add(info);
+  ASSERT_TRUE(history.settle(std::chrono::seconds(10)));  // the history's thread wrote it
   const auto kept = history.find(info.id);
   ASSERT_TRUE(kept.has_value());
   EXPECT_EQ(kept->status, control::MotionStatus::done);

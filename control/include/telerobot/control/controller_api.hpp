@@ -56,7 +56,8 @@ class ControllerApi {
 
   virtual std::vector<MotionInfo> motions() const = 0;
   virtual std::optional<MotionInfo> motion(const std::string& id) const = 0;
-  // The CSV record of a motion (complete once the motion has ended; growing while it runs).
+  // Where the CSV record of a known motion is (complete once the motion has ended; growing
+  // while it runs); no file operation is made, so the file may be gone (retention).
   virtual std::optional<std::filesystem::path> record_path(const std::string& id) const = 0;
 
   virtual LoopMetrics metrics() const = 0;

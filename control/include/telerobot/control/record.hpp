@@ -25,8 +25,10 @@ class RecordWriter {
   // Rows the queue holds: 8 s of a 1 kHz loop (1.2 MB).
   static constexpr std::size_t kDefaultQueueRows = 8192;
 
-  // Opens (truncates) the file, writes the header and flushes it, and starts the writing
-  // thread. Throws Error(internal) on failure.
+  // Starts the writing thread, which opens (truncates) the file, writes the header and
+  // flushes it; returns once it has. Throws Error(internal) when the file cannot be written,
+  // and Error(unavailable) when the disk has not created it within 1 s (the thread then
+  // removes it, should the disk create it later).
   explicit RecordWriter(const std::filesystem::path& file, std::size_t queue_rows = kDefaultQueueRows);
   ~RecordWriter();
   RecordWriter(const RecordWriter&) = delete;
