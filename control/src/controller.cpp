@@ -41,6 +41,7 @@ struct Controller::Impl {
     e.records_dir = o.data_dir / "records";
     e.record_retention = o.record_retention;
     e.record_retention_bytes = o.record_retention_bytes;
+    e.record_max_bytes = o.record_max_bytes;
     e.max_queued_increments = o.max_queued_increments;
     e.bounds = o.bounds;
     e.bounds.max_queued_increments = o.max_queued_increments;

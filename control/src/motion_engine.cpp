@@ -92,7 +92,8 @@ MotionEngine::Active& MotionEngine::open_motion(planner::Mode mode, planner::Pol
     const auto main = to_setpoints(plan.motion, tag, main_start);
     samples.insert(samples.end(), main.begin(), main.end());
   }
-  MotionObserver observer(history_.record_file(info.id), robot_.control_period_s, limits_);
+  MotionObserver observer(history_.record_file(info.id), robot_.control_period_s, limits_,
+                          options_.record_max_bytes);
   active_ = std::make_unique<Active>(
       std::move(info), SampleFeeder(fifos_, tag, robot_.control_period_s, std::move(samples), main_start),
       std::move(observer));
@@ -396,7 +397,11 @@ void MotionEngine::note_record_error(Active& motion, PumpOutput& out) {
   if (error.empty() || !motion.info.record_error.empty()) return;
   // The motion goes on: the arm's motion does not depend on its record.
   motion.info.record_error =
-      motion.observer.record_fell_behind()
+      motion.observer.record_reached_limit()
+          ? "the record ends early (" + error +
+                "); the motion goes on, unrecorded from there. Raise records.max_record_bytes in the "
+                "server's configuration for longer records, or cut the work into shorter motions"
+      : motion.observer.record_fell_behind()
           ? "writing the record failed (" + error +
                 "); the motion goes on. The disk of the server's data directory stalled or is too slow: "
                 "check it before the next motions"

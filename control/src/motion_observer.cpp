@@ -18,8 +18,10 @@ TelemetrySample telemetry_of(const rt::Measurement& m, const Vec3& x_ref, const 
 }
 
 MotionObserver::MotionObserver(const std::filesystem::path& record_file, double period_s,
-                               planner::JointLimits limits)
-    : record_(std::make_unique<RecordWriter>(record_file)), period_s_(period_s), summary_(period_s, limits) {}
+                               planner::JointLimits limits, uint64_t record_max_bytes)
+    : record_(std::make_unique<RecordWriter>(record_file, RecordWriter::kDefaultQueueRows, record_max_bytes)),
+      period_s_(period_s),
+      summary_(period_s, limits) {}
 
 void MotionObserver::cycle(const rt::Measurement& m, RecordPhase phase, bool main_begun, const Vec3& x_ref,
                            const Vec3& x) {

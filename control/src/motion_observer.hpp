@@ -19,7 +19,8 @@ TelemetrySample telemetry_of(const rt::Measurement& m, const Vec3& x_ref, const 
 
 class MotionObserver {
  public:
-  MotionObserver(const std::filesystem::path& record_file, double period_s, planner::JointLimits limits);
+  MotionObserver(const std::filesystem::path& record_file, double period_s, planner::JointLimits limits,
+                 uint64_t record_max_bytes = UINT64_MAX);
 
   // The loop executed the motion's first sample in `cycle`: the record's time zero.
   void begin(uint64_t cycle) noexcept { start_cycle_ = cycle; }
@@ -38,6 +39,8 @@ class MotionObserver {
   const std::string& record_error() const noexcept { return record_->error(); }
   // The record ended because the disk did not keep up (RecordWriter::fell_behind()).
   bool record_fell_behind() const noexcept { return record_->fell_behind(); }
+  // The record ended at its size limit (RecordWriter::reached_limit()).
+  bool record_reached_limit() const noexcept { return record_->reached_limit(); }
   // An observer's progress event is due: at most ten a second, when the progress moved.
   bool progress_due(double progress, uint64_t cycle, double period_s) noexcept;
 

@@ -39,12 +39,15 @@ constexpr auto kOpenWait = std::chrono::seconds(1);
 }  // namespace
 
 struct RecordWriter::Shared {
-  Shared(std::filesystem::path record, std::size_t rows)
-      : path(std::move(record)), queue(rows), capacity(rows) {}
+  Shared(std::filesystem::path record, std::size_t rows, uint64_t limit)
+      : path(std::move(record)), queue(rows), capacity(rows), max_bytes(limit) {}
 
   std::filesystem::path path;
   boost::lockfree::spsc_queue<Row> queue;
   std::size_t capacity;
+  uint64_t max_bytes;     // the file's largest size
+  uint64_t bytes = 0;     // the thread's: bytes handed to the file so far, header included
+  bool at_limit = false;  // the thread's: the next row did not fit, nothing more is written
   std::FILE* file = nullptr;
   long good_bytes = 0;        // the file's length at the last flush that succeeded
   std::size_t unflushed = 0;  // rows written since that flush
@@ -53,6 +56,7 @@ struct RecordWriter::Shared {
   // producer (the queue full). `said` is 1 while the text is written, 2 once it can be read.
   std::string error;
   std::atomic<int> said{0};
+  bool limit_said = false;  // what was said is the size limit (written before `said` is 2)
   std::atomic<bool> flush_requested{false};
   bool dropped = false;  // the producer's: a row did not fit, nothing more is queued
   bool behind = false;   // the producer's: and that is what was said
@@ -66,10 +70,11 @@ struct RecordWriter::Shared {
   pthread_t thread{};
   bool running = false;
 
-  bool say(const std::string& why) {  // true when this is what is said
+  bool say(const std::string& why, bool limit = false) {  // true when this is what is said
     int expected = 0;
     if (!said.compare_exchange_strong(expected, 1, std::memory_order_acq_rel)) return false;
     error = why;
+    limit_said = limit;
     said.store(2, std::memory_order_release);
     return true;
   }
@@ -80,14 +85,33 @@ struct RecordWriter::Shared {
   }
 
   void write_row(const Row& r) {
-    if (io_failed) return;
-    const int written = std::fprintf(
-        file,
+    if (io_failed || at_limit) return;
+    // 20 numbers of at most 330 characters each (%.9f of DBL_MAX): the line always fits.
+    char line[8192];
+    const int n = std::snprintf(
+        line, sizeof line,
         "%llu,%.3f,%d,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.6f,%.6f,%.6f,%d,%u\n",
         static_cast<unsigned long long>(r.cycle), r.t_s, r.phase, r.q_ref[0], r.q_ref[1], r.q_ref[2], r.q[0],
         r.q[1], r.q[2], r.x_ref[0], r.x_ref[1], r.x_ref[2], r.x[0], r.x[1], r.x[2], r.u[0], r.u[1], r.u[2],
         r.mode, r.flags);
-    if (written < 0) fail_io(errno);
+    if (n < 0 || static_cast<std::size_t>(n) >= sizeof line) {
+      fail_io(EOVERFLOW);
+      return;
+    }
+    if (bytes + static_cast<uint64_t>(n) > max_bytes) {
+      // The record is as large as it may be: it ends with the last whole row before this one.
+      at_limit = true;
+      flush_file();
+      say("the record reached its size limit of " + std::to_string(max_bytes) + " bytes at cycle " +
+              std::to_string(r.cycle) + ", and ends with the row before",
+          true);
+      return;
+    }
+    if (std::fwrite(line, 1, static_cast<std::size_t>(n), file) != static_cast<std::size_t>(n)) {
+      fail_io(errno);
+      return;
+    }
+    bytes += static_cast<uint64_t>(n);
   }
 
   void flush_file() {
@@ -148,6 +172,7 @@ struct RecordWriter::Shared {
       file = f;
       std::setvbuf(file, nullptr, _IOFBF, 1 << 16);
       if (std::fprintf(file, "%s\n", kHeader) < 0) fail_io(errno);
+      bytes = std::strlen(kHeader) + 1;
       flush_file();  // the header on disk: a record that fails later keeps it
     }
     std::lock_guard lock(mutex);
@@ -176,8 +201,8 @@ struct RecordWriter::Shared {
   }
 };
 
-RecordWriter::RecordWriter(const std::filesystem::path& file, std::size_t queue_rows)
-    : path_(file), shared_(std::make_shared<Shared>(file, queue_rows)) {
+RecordWriter::RecordWriter(const std::filesystem::path& file, std::size_t queue_rows, uint64_t max_bytes)
+    : path_(file), shared_(std::make_shared<Shared>(file, queue_rows, max_bytes)) {
   Shared& s = *shared_;
   // The thread opens the file too: creating it on a stalled disk holds up the thread, not
   // the caller (who holds the engine's lock) for more than kOpenWait.
@@ -268,6 +293,10 @@ void RecordWriter::close() {
             std::to_string(std::chrono::duration_cast<std::chrono::seconds>(kCloseWait).count()) +
             " s; it may end early, and is written out when the disk takes it");
   s.behind = s.behind || said;
+}
+
+bool RecordWriter::reached_limit() const noexcept {
+  return shared_->said.load(std::memory_order_acquire) == 2 && shared_->limit_said;
 }
 
 bool RecordWriter::fell_behind() const noexcept {

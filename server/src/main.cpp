@@ -89,6 +89,7 @@ int run(const Flags& flags) {
   options.motion_info_codec = wire::motion_info_codec();
   options.record_retention = config.record_retention;
   options.record_retention_bytes = config.record_retention_bytes;
+  options.record_max_bytes = config.record_max_bytes;
   options.max_queued_increments = config.max_queued_increments;
   options.approach_speed_m_s = config.approach_speed_m_s;
   options.watchdog_stops_high_level = config.watchdog_stops_high_level;

@@ -141,6 +141,8 @@ ServerConfig ServerConfig::load(const std::filesystem::path& file) {
   const json& rec = section(doc, "records", file);
   read(rec, "retention", c.record_retention, file, "records.");
   read(rec, "retention_bytes", c.record_retention_bytes, file, "records.");
+  read(rec, "max_record_bytes", c.record_max_bytes, file, "records.");
+  if (c.record_max_bytes < 4096) bad(file, "records.max_record_bytes", "must be at least 4096");
 
   const json& mq = section(doc, "mqtt", file);
   read(mq, "url", c.mqtt.url, file, "mqtt.");

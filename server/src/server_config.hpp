@@ -72,6 +72,7 @@ struct ServerConfig {
   bool watchdog_stops_high_level = false;
   std::size_t record_retention = 200;
   uint64_t record_retention_bytes = 2ull << 30;
+  uint64_t record_max_bytes = 1ull << 30;  // one record (a live session's grows while it runs)
   std::size_t max_queued_increments = 256;
   std::size_t max_sessions = 1000;  // browser sessions; the oldest goes first
   int rt_priority = 80;

@@ -264,3 +264,53 @@ test('a disk that stalls at a motion\'s end holds up nothing: state, E-STOP and 
     clearTimeout(killer);
   }
 });
+
+// A live session's record grows as long as the session runs: `records.max_record_bytes` ends
+// it with the last whole row, and the session goes on, as the arm does not depend on its record.
+test('a live session whose record reaches records.max_record_bytes goes on, unrecorded, and says how to record longer ones', async () => {
+  const LIMIT = 20000; // about 0.1 s of rows
+  const s = await startServer({ config: { records: { max_record_bytes: LIMIT } } });
+  const watcher = openStream(s, { token: TOKENS.observer });
+  try {
+    await watcher.opened;
+    assert.equal((await api(s, 'POST', '/api/v1/lock', { token: op, body: {} })).status, 200);
+    const from = (await api(s, 'GET', '/api/v1/state', { token: op })).json.x;
+    const leg = [0.04, 0, -0.02];
+    const n = 10;
+    let p = [...from];
+    let failed = null;
+    watcher.waitFor((x) => x.type === 'event' && x.event === 'record_failed', 30000).then((e) => { failed = e; }, () => {});
+    let acceptedAfter = 0;
+    for (let k = 1; k <= n; k++) {
+      p = from.map((v, i) => v + (leg[i] * k) / n);
+      const r = await api(s, 'POST', '/api/v1/increments', { token: op, body: { seq: k, position: p, velocity: 0.03 } });
+      assert.equal(r.status, 202, r.body);
+      if (failed) acceptedAfter++;
+      await sleep(100);
+    }
+    const id = (await api(s, 'GET', '/api/v1/state', { token: op })).json.motion_id;
+    assert.ok(id, 'a live session runs');
+    const info = await waitMotion(s, id, (j) => j.status !== 'queued' && j.status !== 'running', 60000);
+    assert.equal(info.status, 'done', JSON.stringify(info));
+    assert.ok(failed, 'record_failed was said');
+    assert.equal(failed.motion_id, id);
+    assert.ok(acceptedAfter > 0, 'increments were taken after the record ended');
+    assert.match(info.record_error, new RegExp(`^the record ends early \\(the record reached its size limit of ${LIMIT} bytes at cycle \\d+`));
+    assert.match(info.record_error, /Raise records\.max_record_bytes/);
+    // The arm went where it was sent, its record ended or not.
+    const end = (await api(s, 'GET', '/api/v1/state', { token: op })).json.x;
+    assert.ok(Math.hypot(...end.map((v, i) => v - p[i])) < 0.002, `at ${end}, sent to ${p}`);
+    const rec = await api(s, 'GET', `/api/v1/motions/${id}/record.csv`, { token: op });
+    assert.equal(rec.status, 200);
+    assert.equal(rec.headers['x-record-complete'], 'false');
+    assert.ok(rec.headers['x-record-error'].startsWith(info.record_error));
+    assert.ok(Buffer.byteLength(rec.body) <= LIMIT, `${Buffer.byteLength(rec.body)} bytes`);
+    const f = recordFigures(rec.body);
+    assert.equal(f.gaps, 0);
+    assert.ok(f.rows < info.summary.samples, `${f.rows} rows of ${info.summary.samples} samples`);
+    console.log(`max_record_bytes ${LIMIT}: live session ${id} done, ${info.summary.samples} samples, record ${f.rows} whole rows (${Buffer.byteLength(rec.body)} bytes); ${acceptedAfter} increments taken after it ended`);
+  } finally {
+    watcher.close();
+    assert.equal(await s.stop(), 0);
+  }
+});

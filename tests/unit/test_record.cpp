@@ -269,6 +269,81 @@ TEST(RecordWriter, ARecordTheDiskDoesNotCreateWithinASecondIsRefusedAndLeavesNoF
   fs::remove(file);
 }
 
+TEST(RecordWriter, ARecordEndsAtItsSizeLimitWithTheLastWholeRowThatFits) {
+  const fs::path file =
+      fs::temp_directory_path() / ("telerobot-test-record-limit-" + std::to_string(::getpid()) + ".csv");
+  constexpr uint64_t kLimit = 4096;
+  std::string error;
+  {
+    control::RecordWriter writer(file, control::RecordWriter::kDefaultQueueRows, kLimit);
+    for (uint64_t cycle = 0; cycle < 1000; ++cycle) {
+      writer.write(row(cycle), 0.001 * static_cast<double>(cycle), control::RecordPhase::motion, Vec3::Zero(),
+                   Vec3::Zero());
+    }
+    writer.close();
+    error = writer.error();
+    EXPECT_TRUE(writer.reached_limit());
+    EXPECT_FALSE(writer.fell_behind());
+  }
+  const auto size = fs::file_size(file);
+  EXPECT_LE(size, kLimit);
+  bool newline = false;
+  const std::vector<std::string> lines = lines_of(file, newline);
+  expect_whole_rows(lines, newline);
+  ASSERT_GE(lines.size(), 3u);
+  const uint64_t last = cycle_of(lines.back());
+  // The next row would not have fitted, and the error names it.
+  EXPECT_GT(size + lines.back().size() + 1, kLimit);
+  EXPECT_NE(error.find("size limit of 4096 bytes at cycle " + std::to_string(last + 1) + ","),
+            std::string::npos)
+      << error;
+  fs::remove(file);
+}
+
+TEST(MotionRecord, AMotionWhoseRecordReachesItsSizeLimitGoesOnAndSaysHowToRecordLongerOnes) {
+  control::EngineOptions options;
+  options.records_dir =
+      fs::temp_directory_path() / ("telerobot-test-record-cap-" + std::to_string(::getpid()));
+  options.motion_info_codec = wire::motion_info_codec();
+  options.record_max_bytes = 50000;  // about 250 rows of a motion of more than 700
+  fs::remove_all(options.records_dir);
+  const arm::RobotConfig config = robot();
+  planner::MotionRequest request;
+  request.mode = planner::Mode::high;
+  request.velocity_m_s = 0.05;
+  request.allowance_m = 0.002;
+  const Vec3 start = arm::Kinematics(config).forward(config.home);
+  request.waypoints = {start, start + Vec3(0.03, 0.0, -0.02)};
+  std::vector<control::Event> events;
+  {
+    control::LockstepSystem system(config, options, config.home);
+    const control::MotionInfo info = system.run(request, 60.0, [&](const control::PumpOutput& out) {
+      events.insert(events.end(), out.events.begin(), out.events.end());
+    });
+    EXPECT_EQ(info.status, control::MotionStatus::done) << info.message;
+    ASSERT_TRUE(info.summary.has_value());
+    EXPECT_GT(info.summary->samples, 700u);
+    EXPECT_EQ(
+        info.record_error.rfind("the record ends early (the record reached its size limit of 50000 bytes", 0),
+        0u)
+        << info.record_error;
+    EXPECT_NE(info.record_error.find("Raise records.max_record_bytes"), std::string::npos)
+        << info.record_error;
+    EXPECT_EQ(info.record_error.find("Free space"), std::string::npos) << info.record_error;
+    EXPECT_EQ(system.engine().record_failures(), 1u);
+    EXPECT_EQ(std::count_if(events.begin(), events.end(),
+                            [](const control::Event& e) { return e.event == "record_failed"; }),
+              1);
+    const fs::path record = *system.engine().record_path(info.id);
+    EXPECT_LE(fs::file_size(record), 50000u);
+    bool newline = false;
+    const std::vector<std::string> lines = lines_of(record, newline);
+    expect_whole_rows(lines, newline);
+    EXPECT_GT(lines.size(), 200u);
+  }
+  fs::remove_all(options.records_dir);
+}
+
 TEST(MotionRecord, AMotionWhoseRecordCannotBeWrittenGoesOnSaysWhyAndTheNextIsRecordedWhole) {
   control::EngineOptions options;
   options.records_dir =

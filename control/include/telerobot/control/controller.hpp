@@ -14,6 +14,7 @@ struct ControllerOptions {
   std::filesystem::path data_dir = "data";       // records go to data_dir/records
   std::size_t record_retention = 200;            // newest motions whose records are kept
   uint64_t record_retention_bytes = 2ull << 30;  // and at most this many bytes of records
+  uint64_t record_max_bytes = 1ull << 30;        // one record's largest size (it then ends)
   std::size_t max_queued_increments = 256;       // live increments waiting; more are refused
   planner::RequestBounds bounds;                 // what one request may ask
   double approach_speed_m_s = 1e9;               // approach at min(this, the motion's velocity)

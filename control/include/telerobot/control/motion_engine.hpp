@@ -31,6 +31,7 @@ struct EngineOptions {
   std::filesystem::path records_dir = "data/records";
   std::size_t record_retention = 200;
   uint64_t record_retention_bytes = 2ull << 30;  // records kept, newest first, up to this size
+  uint64_t record_max_bytes = 1ull << 30;        // one record's largest size: it ends there
   std::size_t max_queued_increments = 256;       // live increments waiting; more: 429 queue_full
   planner::RequestBounds bounds;                 // what one request may ask
   double approach_speed_m_s = 1e9;               // the approach moves at min(this, the motion's velocity)

@@ -7,6 +7,7 @@
 // calls write() every cycle never waits for the disk, so a slow or stalled disk cannot starve
 // the control loop of samples. A disk that falls further behind than the queue holds ends
 // the record, as a full disk does.
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -29,7 +30,9 @@ class RecordWriter {
   // flushes it; returns once it has. Throws Error(internal) when the file cannot be written,
   // and Error(unavailable) when the disk has not created it within 1 s (the thread then
   // removes it, should the disk create it later).
-  explicit RecordWriter(const std::filesystem::path& file, std::size_t queue_rows = kDefaultQueueRows);
+  // The file grows to `max_bytes` at most: the row that would pass it ends the record.
+  explicit RecordWriter(const std::filesystem::path& file, std::size_t queue_rows = kDefaultQueueRows,
+                        uint64_t max_bytes = UINT64_MAX);
   ~RecordWriter();
   RecordWriter(const RecordWriter&) = delete;
   RecordWriter& operator=(const RecordWriter&) = delete;
@@ -51,10 +54,13 @@ class RecordWriter {
   //   (at most about 0.1 s earlier), whole;
   // - the queue was full, or close() gave up waiting (the disk stalled or too slow): the rows
   //   queued before are written when the disk takes them, and the record ends with them.
-  // Either way the file never holds a row after a gap.
+  // - the file reached `max_bytes`: it ends with the last whole row that fitted.
+  // In every case the file never holds a row after a gap.
   const std::string& error() const noexcept;
   // The error is the second kind: the disk did not keep up. For the caller of write() only.
   bool fell_behind() const noexcept;
+  // The error is the third kind: the size limit.
+  bool reached_limit() const noexcept;
 
  private:
   struct Shared;
