@@ -78,6 +78,27 @@ void expect_whole_rows(const std::vector<std::string>& lines, bool ends_with_new
   }
 }
 
+// Engine options whose records go to a fresh directory of this test's.
+control::EngineOptions engine_options(const std::string& name) {
+  control::EngineOptions options;
+  options.records_dir =
+      fs::temp_directory_path() / ("telerobot-test-record-" + name + "-" + std::to_string(::getpid()));
+  options.motion_info_codec = wire::motion_info_codec();
+  fs::remove_all(options.records_dir);
+  return options;
+}
+
+// A 3.6 cm step from home, about 0.8 s at 0.05 m/s.
+planner::MotionRequest step_from_home(const arm::RobotConfig& config) {
+  planner::MotionRequest request;
+  request.mode = planner::Mode::high;
+  request.velocity_m_s = 0.05;
+  request.allowance_m = 0.002;
+  const Vec3 start = arm::Kinematics(config).forward(config.home);
+  request.waypoints = {start, start + Vec3(0.03, 0.0, -0.02)};
+  return request;
+}
+
 }  // namespace
 
 // RLIMIT_FSIZE stands in for a full disk: writes past the limit fail (EFBIG) as they would
@@ -301,19 +322,10 @@ TEST(RecordWriter, ARecordEndsAtItsSizeLimitWithTheLastWholeRowThatFits) {
 }
 
 TEST(MotionRecord, AMotionWhoseRecordReachesItsSizeLimitGoesOnAndSaysHowToRecordLongerOnes) {
-  control::EngineOptions options;
-  options.records_dir =
-      fs::temp_directory_path() / ("telerobot-test-record-cap-" + std::to_string(::getpid()));
-  options.motion_info_codec = wire::motion_info_codec();
+  control::EngineOptions options = engine_options("cap");
   options.record_max_bytes = 50000;  // about 250 rows of a motion of more than 700
-  fs::remove_all(options.records_dir);
   const arm::RobotConfig config = robot();
-  planner::MotionRequest request;
-  request.mode = planner::Mode::high;
-  request.velocity_m_s = 0.05;
-  request.allowance_m = 0.002;
-  const Vec3 start = arm::Kinematics(config).forward(config.home);
-  request.waypoints = {start, start + Vec3(0.03, 0.0, -0.02)};
+  const planner::MotionRequest request = step_from_home(config);
   std::vector<control::Event> events;
   {
     control::LockstepSystem system(config, options, config.home);
@@ -345,19 +357,10 @@ TEST(MotionRecord, AMotionWhoseRecordReachesItsSizeLimitGoesOnAndSaysHowToRecord
 }
 
 TEST(MotionRecord, AMotionWhoseRecordCannotBeWrittenGoesOnSaysWhyAndTheNextIsRecordedWhole) {
-  control::EngineOptions options;
-  options.records_dir =
-      fs::temp_directory_path() / ("telerobot-test-record-engine-" + std::to_string(::getpid()));
-  options.motion_info_codec = wire::motion_info_codec();
-  fs::remove_all(options.records_dir);
-
+  const control::EngineOptions options = engine_options("engine");
   const arm::RobotConfig config = robot();
-  planner::MotionRequest request;
-  request.mode = planner::Mode::high;
-  request.velocity_m_s = 0.05;
-  request.allowance_m = 0.002;
-  const Vec3 start = arm::Kinematics(config).forward(config.home);
-  request.waypoints = {start, start + Vec3(0.03, 0.0, -0.02)};
+  planner::MotionRequest request = step_from_home(config);
+  const Vec3 start = request.waypoints.front();
 
   std::vector<control::Event> events;
   auto collect = [&](const control::PumpOutput& out) {
@@ -410,18 +413,11 @@ TEST(MotionRecord, AMotionWhoseRecordCannotBeWrittenGoesOnSaysWhyAndTheNextIsRec
 // failure is said once, while the motion runs, with what to check, and the record holds every
 // row queued before, whole.
 TEST(MotionRecord, AMotionWhoseDiskStallsEndsAsPlannedAndSaysItsRecordEndsWhereTheDiskFellBehind) {
-  control::EngineOptions options;
-  options.records_dir =
-      fs::temp_directory_path() / ("telerobot-test-record-stall-" + std::to_string(::getpid()));
-  options.motion_info_codec = wire::motion_info_codec();
-  fs::remove_all(options.records_dir);
-
+  const control::EngineOptions options = engine_options("stall");
   const arm::RobotConfig config = robot();
-  planner::MotionRequest request;
-  request.mode = planner::Mode::high;
+  planner::MotionRequest request = step_from_home(config);
   request.velocity_m_s = 0.005;  // 14 s of motion: more rows than the queue holds
-  request.allowance_m = 0.002;
-  const Vec3 start = arm::Kinematics(config).forward(config.home);
+  const Vec3 start = request.waypoints.front();
   request.waypoints = {start, start + Vec3(0.06, 0.0, -0.04)};
 
   control::LockstepSystem system(config, options, config.home);
