@@ -309,6 +309,9 @@ LoopMetrics Controller::metrics() const {
     m.underruns = impl_->engine.underruns();
     m.late_sample_stops = impl_->engine.late_sample_stops();
     m.record_failures = impl_->engine.record_failures();
+    const MotionHistory::Backlog backlog = impl_->engine.history_backlog();
+    m.summaries_waiting = backlog.jobs;
+    m.summaries_oldest_wait_s = backlog.oldest_wait_s;
   }
   {
     const plant::MujocoDiagnostics d = plant::mujoco_diagnostics();

@@ -34,9 +34,11 @@ struct MotionHistory::Shared {
   struct Job {
     std::string id;
     std::optional<MotionInfo> save;  // write its summary and count its files; else remove them
+    std::chrono::steady_clock::time_point queued = std::chrono::steady_clock::now();
   };
   std::deque<Job> jobs;
-  bool busy = false;  // the thread is doing a job
+  bool busy = false;                                 // the thread is doing a job
+  std::chrono::steady_clock::time_point busy_since;  // queued time of the job being done
   bool stopping = false;
   bool finished = false;
   pthread_t thread{};
@@ -118,6 +120,7 @@ struct MotionHistory::Shared {
       Job job = std::move(jobs.front());
       jobs.pop_front();
       busy = true;
+      busy_since = job.queued;
       lock.unlock();
       std::vector<std::string> gone;
       if (job.save) {
@@ -245,6 +248,18 @@ std::optional<MotionInfo> MotionHistory::find(const std::string& id) const {
 uint64_t MotionHistory::bytes() const {
   std::lock_guard lock(shared_->mutex);
   return shared_->bytes;
+}
+
+MotionHistory::Backlog MotionHistory::backlog() const {
+  const Shared& s = *shared_;
+  std::lock_guard lock(s.mutex);
+  Backlog b;
+  b.jobs = s.jobs.size() + (s.busy ? 1 : 0);
+  if (b.jobs > 0) {
+    const auto oldest = s.busy ? s.busy_since : s.jobs.front().queued;
+    b.oldest_wait_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - oldest).count();
+  }
+  return b;
 }
 
 bool MotionHistory::settle(std::chrono::milliseconds timeout) const {

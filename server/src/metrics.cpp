@@ -75,6 +75,12 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   family(o, "telerobot_record_failures_total", "counter",
          "Motions whose record could not be written to its end (the disk full, an I/O error).");
   o << "telerobot_record_failures_total " << loop.record_failures << '\n';
+  family(o, "telerobot_record_summaries_waiting", "gauge",
+         "Ended motions' summaries and record removals waiting for the disk of the data directory.");
+  o << "telerobot_record_summaries_waiting " << loop.summaries_waiting << '\n';
+  family(o, "telerobot_record_disk_wait_seconds", "gauge",
+         "How long the oldest of them has waited: more than a second means the disk stalled.");
+  o << "telerobot_record_disk_wait_seconds " << loop.summaries_oldest_wait_s << '\n';
   family(o, "telerobot_plant_warnings_total", "counter", "Warnings of the simulated arm's physics (MuJoCo).");
   o << "telerobot_plant_warnings_total " << loop.plant_warnings << '\n';
   family(o, "telerobot_plant_errors_total", "counter", "Errors of the simulated arm's physics (MuJoCo).");

@@ -223,6 +223,10 @@ test('a disk that stalls at a motion\'s end holds up nothing: state, E-STOP and 
     for (const a of answers) assert.equal(a.status, 200, a.body);
     const listed = answers.at(-1).json.motions.find((x) => x.id === m.json.id);
     assert.equal(listed?.status, 'done', 'listed from memory while its summary waits for the disk');
+    const gauge = (body, name) => Number(body.match(new RegExp(`^${name} (\\S+)$`, 'm'))?.[1]);
+    const stalled = (await api(s, 'GET', '/metrics', { token: TOKENS.observer, timeoutMs: 3000 })).body;
+    assert.equal(gauge(stalled, 'telerobot_record_summaries_waiting'), 1, 'the stall shows in the metrics');
+    assert.ok(gauge(stalled, 'telerobot_record_disk_wait_seconds') > 0, stalled);
     const estop = await api(s, 'POST', '/api/v1/estop', { token: op, timeoutMs: 3000 });
     assert.equal(estop.status, 200, estop.body);
     assert.equal(estop.json.controller, 'estop');
@@ -240,9 +244,14 @@ test('a disk that stalls at a motion\'s end holds up nothing: state, E-STOP and 
     const summary = JSON.parse(fs.readFileSync(fifo, 'utf8'));
     assert.equal(summary.id, m.json.id);
     assert.equal(summary.status, 'done');
+    // Then the second, once the history's thread has caught up (the gauge back to 0).
+    const metricsNow = async () => (await api(s, 'GET', '/metrics', { token: TOKENS.observer, timeoutMs: 3000 })).body;
+    let after = await metricsNow();
+    for (const t1 = Date.now(); gauge(after, 'telerobot_record_summaries_waiting') !== 0 && Date.now() - t1 < 5000; after = await metricsNow()) await sleep(20);
+    assert.equal(gauge(after, 'telerobot_record_summaries_waiting'), 0);
     const second = path.join(records, `${next.json.id}.json`);
-    for (const t1 = Date.now(); !fs.existsSync(second) && Date.now() - t1 < 5000;) await sleep(50);
     assert.equal(JSON.parse(fs.readFileSync(second, 'utf8')).id, next.json.id);
+    assert.equal(gauge(after, 'telerobot_record_disk_wait_seconds'), 0);
     console.log(`stalled summary: 6 states, the list and E-STOP answered in ${answeredMs} ms; next motion ${nextDone.status}; summaries written once the disk took them`);
 
     // Stalled again, then SIGTERM: the server ends all the same, in a bounded time.

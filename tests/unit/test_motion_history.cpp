@@ -136,6 +136,9 @@ TEST_F(MotionHistoryTest, ASummaryTheDiskHoldsUpHoldsUpNeitherAddNorTheListAndIs
   EXPECT_EQ(history.find(info.id)->status, MotionStatus::done);
   ASSERT_EQ(history.entries().size(), 1u);
   EXPECT_FALSE(history.settle(std::chrono::milliseconds(200)));
+  // The stall shows: one summary waiting, for at least as long as settle() waited.
+  EXPECT_EQ(history.backlog().jobs, 1u);
+  EXPECT_GE(history.backlog().oldest_wait_s, 0.2);
   // The disk takes it: the summary is what was added.
   const std::string text = drain(summary);
   const auto back = wire::motion_info_codec().decode(text);
@@ -145,6 +148,8 @@ TEST_F(MotionHistoryTest, ASummaryTheDiskHoldsUpHoldsUpNeitherAddNorTheListAndIs
   ASSERT_TRUE(history.settle(std::chrono::seconds(10)));
   EXPECT_TRUE(history.find(info.id)->record_error.empty()) << history.find(info.id)->record_error;
   EXPECT_EQ(history.bytes(), 8u);  // the record's; a FIFO has no size
+  EXPECT_EQ(history.backlog().jobs, 0u);
+  EXPECT_EQ(history.backlog().oldest_wait_s, 0.0);
 }
 
 TEST_F(MotionHistoryTest, AHistoryWhoseDiskStallsEndsWithinItsWaitAndLeavesTheSummaryToItsThread) {

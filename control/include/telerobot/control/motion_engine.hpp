@@ -92,6 +92,7 @@ class MotionEngine {
   // Waits until the summaries of the motions that have ended are on disk and the retention
   // is applied (MotionHistory::settle): for lockstep runs, which do everything in step.
   bool settle_history(std::chrono::milliseconds timeout) const { return history_.settle(timeout); }
+  MotionHistory::Backlog history_backlog() const { return history_.backlog(); }
   uint64_t underruns() const noexcept { return underruns_; }
   // Motions the loop ended in a controlled stop because their samples came too late.
   uint64_t late_sample_stops() const noexcept { return late_sample_stops_; }

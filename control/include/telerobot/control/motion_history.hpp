@@ -62,6 +62,13 @@ class MotionHistory {
   std::optional<MotionInfo> find(const std::string& id) const;
   // Bytes of the listed motions' files, as far as the thread has counted them.
   uint64_t bytes() const;
+  // Summaries and removals waiting for the disk (the one being done included), and how long
+  // the oldest of them has waited: a disk that stalls shows here before anything fails.
+  struct Backlog {
+    std::size_t jobs = 0;
+    double oldest_wait_s = 0.0;
+  };
+  Backlog backlog() const;
   // Waits until what was added so far is on disk and the retention applied, or `timeout`:
   // true when it is.
   bool settle(std::chrono::milliseconds timeout) const;

@@ -134,8 +134,10 @@ struct LoopMetrics {
   uint64_t skipped_periods = 0;
   uint64_t underruns = 0;
   uint64_t late_sample_stops = 0;
-  uint64_t record_failures = 0;  // motions whose record could not be written to its end
-  uint64_t plant_warnings = 0;   // MuJoCo's warnings (simulated arm), counted, never printed
+  uint64_t record_failures = 0;        // motions whose record could not be written to its end
+  uint64_t summaries_waiting = 0;      // motions' summaries (and removals) waiting for the disk
+  double summaries_oldest_wait_s = 0;  // how long the oldest of them has waited
+  uint64_t plant_warnings = 0;         // MuJoCo's warnings (simulated arm), counted, never printed
   uint64_t plant_errors = 0;
   bool realtime_scheduling = false;  // SCHED_FIFO and mlockall took effect
   Percentiles wake_latency_us;       // over the recent window
