@@ -6,9 +6,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <ctime>
 #include <mutex>
+#include <semaphore>
 #include <thread>
 
 #include "telerobot/control/local_loop.hpp"
@@ -74,19 +74,15 @@ struct Controller::Impl {
       }
       deliver(out);
       rounds.fetch_add(1, std::memory_order_relaxed);
-      // A round every 2 ms, or at once when an increment came in.
-      std::unique_lock wake_lock(wake_mutex);
-      wake_cv.wait_for(wake_lock, std::chrono::milliseconds(2), [this] { return woken; });
-      woken = false;
+      // A round every 2 ms, or at once when an increment came in. An increment that comes
+      // between the wake-up and the reset below is seen by the round that follows.
+      wake.try_acquire_for(std::chrono::milliseconds(2));
+      woken.store(false, std::memory_order_release);
     }
   }
 
   void wake_pump() {
-    {
-      std::lock_guard wake_lock(wake_mutex);
-      woken = true;
-    }
-    wake_cv.notify_one();
+    if (!woken.exchange(true, std::memory_order_acq_rel)) wake.release();
   }
 
   ControllerOptions options;
@@ -95,9 +91,10 @@ struct Controller::Impl {
   rt::RtThread thread;
   // The engine's lock: the I/O threads and the SCHED_FIFO feeder both take it (pi_mutex.hpp).
   mutable PiMutex mutex;
-  std::mutex wake_mutex;  // for the pump's wake-up only
-  std::condition_variable wake_cv;
-  bool woken = false;
+  // The pump's wake-up, without a mutex: an I/O thread that held one and was preempted would
+  // keep the SCHED_FIFO feeder waiting (a std::mutex has no priority inheritance).
+  std::counting_semaphore<> wake{0};
+  std::atomic<bool> woken{false};  // a release is pending
   std::thread pump;
   std::atomic<bool> quit{false};
   std::atomic<uint64_t> rounds{0};
