@@ -323,6 +323,13 @@ it('a jog target the server refuses is never shown as the target, and the arm do
   const { page } = await open();
   await take_lock(page);
   const x0 = await settle(page);
+  // Every text the target shows, however briefly (a 1 cm jog can end before a poll sees it).
+  await page.evaluate((sel) => {
+    const el = document.querySelector(sel);
+    window.__jogTargets = [];
+    new MutationObserver(() => window.__jogTargets.push(el.textContent)).observe(el, { childList: true, characterData: true, subtree: true });
+  }, tid('jog-target'));
+  const shown = () => page.evaluate(() => window.__jogTargets.filter((t) => / m$/.test(t)));
   // What an old page let through (z = 5.3 m): the server refuses it, the page must not show it.
   await page.evaluate(() => window.telerobot.jog.press(2, 5.0, 0.05));
   await page.locator(tid('jog-error')).filter({ hasText: /\S/ }).waitFor({ timeout: 10000 });
@@ -330,12 +337,13 @@ it('a jog target the server refuses is never shown as the target, and the arm do
   assert.doesNotMatch(refused, /POST|\/api\//, `worded for people: ${refused}`);
   await page.waitForTimeout(500);
   assert.equal(await page.locator(tid('jog-target')).textContent(), '–', 'no refused target shown');
+  assert.deepEqual(await shown(), [], 'no refused target shown, not even for a moment');
   assert.ok(dist(await measured(page), x0) < 1e-4, 'the arm stayed');
   // The next press starts from where the arm is, not from the refused target.
   await page.locator('body').click({ position: { x: 5, y: 900 } });
   await page.keyboard.press('PageDown');
-  await page.locator(tid('jog-target')).filter({ hasText: / m$/ }).waitFor({ timeout: 5000 });
-  const target = (await page.locator(tid('jog-target')).textContent()).replace(' m', '').split(', ').map(Number);
+  await page.waitForFunction(() => window.__jogTargets.some((t) => / m$/.test(t)), null, { timeout: 5000 });
+  const target = (await shown())[0].replace(' m', '').split(', ').map(Number);
   assert.ok(Math.abs(target[2] - (x0[2] - 0.01)) < 0.001, `the accepted target is shown: ${target}`);
   const x1 = await settle(page);
   assert.ok(Math.abs(x1[2] - x0[2] + 0.01) < 0.0015);

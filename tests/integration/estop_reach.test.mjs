@@ -25,9 +25,12 @@ async function reset() {
   assert.notEqual(r.json.controller, 'estop');
 }
 
-test('E-STOP within 250 ms after failed logins, with 150 idle connections, during three heavy plans, and over the stream', async () => {
+test('E-STOP within 250 ms after failed logins, with 150 idle connections, during three heavy plans, and over the stream', async (t) => {
   // The console's stream, open before the attack (as an operator's would be).
   const op = openStream(s, { token: TOKENS.operator });
+  const idle = [];
+  // Should an assertion fail, the next tests still start from an idle server.
+  t.after(async () => { for (const c of idle) c.destroy(); op.close(); await reset().catch(() => {}); });
   await op.opened;
 
   // Eleven failed logins from the operator's address, sent with a foreign Origin.
@@ -38,7 +41,6 @@ test('E-STOP within 250 ms after failed logins, with 150 idle connections, durin
   assert.ok(failed.slice(-1)[0] === 429, `the guesser is limited: ${failed}`);
 
   // 150 idle TCP connections from the same address: no TLS, no request.
-  const idle = [];
   for (let i = 0; i < 150; i++) {
     const c = net.connect(s.port, '127.0.0.1');
     c.on('error', () => {});
@@ -61,9 +63,11 @@ test('E-STOP within 250 ms after failed logins, with 150 idle connections, durin
   assert.ok(rest.ms < 250, `answered in ${rest.ms} ms`);
 
   await reset();
+  // The estop by POST sent its event to this stream too: wait for the one that follows.
+  const seen = op.messages.length;
   const t0 = process.hrtime.bigint();
   op.send({ type: 'estop' });
-  const ev = await op.waitFor((m) => m.type === 'event' && m.event === 'estop', 2000);
+  const ev = await op.waitFor((m) => m.type === 'event' && m.event === 'estop' && op.messages.indexOf(m) >= seen, 2000);
   const streamMs = Number(process.hrtime.bigint() - t0) / 1e6;
   console.log(`estop by stream message under attack: event in ${streamMs.toFixed(1)} ms ("${ev.message}")`);
   assert.ok(streamMs < 250, `event after ${streamMs} ms`);
@@ -77,9 +81,6 @@ test('E-STOP within 250 ms after failed logins, with 150 idle connections, durin
   const evicted = Number(metrics.match(/^telerobot_connections_evicted_total (\d+)/m)[1]);
   console.log(`connections evicted to make room: ${evicted}`);
   assert.ok(evicted > 0, 'the idle connections were evicted, not the operator refused');
-  for (const c of idle) c.destroy();
-  await reset();
-  op.close();
 });
 
 test('observers may not E-STOP over the stream; an estop while in estop is answered at once', async () => {
