@@ -3,6 +3,7 @@
 // each: the feeder streams its samples into FIFO_INPUT, the observer turns measurements into
 // its record, summary and progress, and a low-level motion has a live session that takes and
 // plans its increments. The engine moves it through its phases.
+#include <chrono>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -35,6 +36,14 @@ struct MotionEngine::Active {
   std::optional<LiveSession> live;  // a low-level motion: samples after the approach come from it
   int64_t last_index = -1;          // the last sample the loop executed
   uint64_t samples_done_cycle = 0;  // when it executed the last one (settling)
+  // The motion has ended as `status`: its record is being finished, by `deadline` at the
+  // latest (MotionEngine::close_motion); nothing more is fed, recorded or stopped.
+  struct Ending {
+    MotionStatus status;
+    std::string message;
+    std::chrono::steady_clock::time_point deadline;
+  };
+  std::optional<Ending> ending;
   // What the summary compares the motion with.
   std::vector<Vec3> waypoints;
   std::vector<double> corner_deviation;

@@ -48,6 +48,7 @@ struct Controller::Impl {
     e.approach_speed_m_s = o.approach_speed_m_s;
     e.watchdog_stops_high_level = o.watchdog_stops_high_level;
     e.motion_info_codec = o.motion_info_codec;
+    e.finish_records_later = !o.lockstep;  // the feeder never waits for a stalled disk
     return e;
   }
 

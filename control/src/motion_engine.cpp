@@ -68,6 +68,11 @@ void MotionEngine::require_can_start() const {
     throw Error(ErrorKind::conflict, "estop_active",
                 "the controller is in emergency stop or fault; POST /api/v1/reset first");
   }
+  if (active_ && active_->ending) {
+    throw Error(ErrorKind::conflict, "motion_running",
+                "motion " + active_->info.id +
+                    " has ended and its record is being written (the disk is slow); try again in a moment");
+  }
   if (active_ || last_.mode == rt::LoopMode::stopping || stop_pending_) {
     throw Error(ErrorKind::conflict, "motion_running",
                 "a motion is running (" + (active_ ? active_->info.id : std::string("stopping")) +
@@ -176,6 +181,7 @@ void MotionEngine::reset() {
 
 void MotionEngine::finish_all(const std::string& reason, PumpOutput& out) {
   if (active_) close_motion(MotionStatus::stopped, reason, out);
+  reap_ending(out, kRecordWait, true);  // its record: the server ends only once it is on disk, or 1 s
   pending_events_.clear();
   release_waiters(out, true);
 }
@@ -213,9 +219,10 @@ void MotionEngine::pump(PumpOutput& out) {
   }
   out.events.insert(out.events.end(), pending_events_.begin(), pending_events_.end());
   pending_events_.clear();
+  reap_ending(out, std::chrono::milliseconds(0), false);  // a motion whose record the disk now took
   rt::Measurement m;
   while (fifos_.output.pop(m)) observe(m, out);
-  if (active_) {
+  if (active_ && !active_->ending) {
     feed(*active_, out);
     announce_progress(*active_, out);
   }
@@ -295,6 +302,7 @@ void MotionEngine::observe(const rt::Measurement& m, PumpOutput& out) {
 
 void MotionEngine::track(Active& motion, const rt::Measurement& m, const Vec3& x_ref, const Vec3& x,
                          PumpOutput& out) {
+  if (motion.ending) return;  // over: only its record is being finished
   const bool consumed =
       m.motion_tag == motion.feeder.tag() &&
       ((m.mode == rt::LoopMode::track && !(m.flags & rt::kUnderrun)) || (m.flags & rt::kMotionEnd));
@@ -414,6 +422,29 @@ void MotionEngine::note_record_error(Active& motion, PumpOutput& out) {
 
 void MotionEngine::close_motion(MotionStatus status, const std::string& message, PumpOutput& out) {
   Active& motion = *active_;
+  if (motion.ending) return;  // ended already: its record is being finished
+  motion.ending = Active::Ending{status, message, std::chrono::steady_clock::now() + kRecordWait};
+  reap_ending(out, options_.finish_records_later ? kRecordInlineWait : kRecordWait,
+              !options_.finish_records_later);
+}
+
+void MotionEngine::reap_ending(PumpOutput& out, std::chrono::milliseconds wait, bool last_chance) {
+  if (!active_ || !active_->ending) return;
+  Active& motion = *active_;
+  const auto now = std::chrono::steady_clock::now();
+  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(motion.ending->deadline - now);
+  if (!motion.observer.finish_record(std::clamp(left, std::chrono::milliseconds(0), wait))) {
+    // A stalled disk: the motion ends once it takes the last rows, or at the deadline.
+    if (!last_chance && std::chrono::steady_clock::now() < motion.ending->deadline) return;
+    motion.observer.give_up_record();
+  }
+  end_motion(out);
+}
+
+void MotionEngine::end_motion(PumpOutput& out) {
+  Active& motion = *active_;
+  const MotionStatus status = motion.ending->status;
+  const std::string message = motion.ending->message;
   motion.info.status = status;
   motion.info.message = message;
   if (status == MotionStatus::done) motion.info.progress = 1.0;

@@ -29,6 +29,14 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment, int64_t 
     throw Error(ErrorKind::conflict, "estop_active",
                 "the controller is in emergency stop or fault; reset first");
   }
+  if (active_ && active_->ending) {
+    // The last session ended while idle: should its record be on disk by now, it ends here and
+    // this increment opens the next session; otherwise require_can_start() says to retry.
+    PumpOutput ended;
+    reap_ending(ended, std::chrono::milliseconds(0), false);
+    pending_events_.insert(pending_events_.end(), ended.events.begin(), ended.events.end());
+  }
+  if (active_ && active_->ending) require_can_start();
   if (active_ && (!active_->live || active_->live->op())) {
     throw Error(ErrorKind::conflict, "motion_running",
                 "motion " + active_->info.id + " is running; live increments are taken when it has ended");
@@ -70,6 +78,7 @@ IncrementAck MotionEngine::submit_increment(const Increment& increment, int64_t 
 }
 
 void MotionEngine::halt_live(const std::string& reason) {
+  if (active_ && active_->ending) return;  // over, the arm at rest
   if (active_ && active_->live && !active_->live->op()) {
     stop(reason);
     pending_events_.push_back(

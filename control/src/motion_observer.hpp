@@ -31,6 +31,10 @@ class MotionObserver {
   void stopping_cycle(const rt::Measurement& m, const Vec3& x_ref, const Vec3& x);
   // The arm came to rest at the end: later cycles are not part of the summary.
   void settled() noexcept { settled_cycles_ = summary_.cycles(); }
+  // The record's end (RecordWriter::finish and give_up): finish() closes it too, waiting up
+  // to 1 s for a disk that has not taken it yet.
+  bool finish_record(std::chrono::milliseconds wait) { return record_->finish(wait); }
+  void give_up_record() { record_->give_up(); }
   // The summary, of the cycles up to settled() when it was called.
   MotionSummary finish(bool settled, planner::Mode mode, MotionStatus status, double planned_duration_s,
                        double path_length_m, const std::vector<Vec3>& waypoints,

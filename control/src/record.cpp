@@ -268,24 +268,28 @@ void RecordWriter::flush() {
   shared_->flush_requested.store(true, std::memory_order_release);
 }
 
-void RecordWriter::close() {
+bool RecordWriter::finish(std::chrono::milliseconds wait) {
   Shared& s = *shared_;
-  if (!s.running) return;
-  {
-    std::lock_guard lock(s.mutex);
-    s.closing = true;
-  }
-  s.wake.notify_all();
+  if (!s.running) return true;
   bool finished;
   {
     std::unique_lock lock(s.mutex);
-    finished = s.wake.wait_for(lock, kCloseWait, [&s] { return s.finished; });
+    if (!s.closing) {
+      s.closing = true;
+      s.wake.notify_all();
+    }
+    finished = s.finished || (wait.count() > 0 && s.wake.wait_for(lock, wait, [&s] { return s.finished; }));
   }
+  if (!finished) return false;
   s.running = false;
-  if (finished) {
-    pthread_join(s.thread, nullptr);
-    return;
-  }
+  pthread_join(s.thread, nullptr);
+  return true;
+}
+
+void RecordWriter::give_up() {
+  Shared& s = *shared_;
+  if (!s.running) return;
+  s.running = false;
   // The disk holds the thread: it finishes the file when the disk lets it, on its own.
   pthread_detach(s.thread);
   const bool said =
@@ -293,6 +297,10 @@ void RecordWriter::close() {
             std::to_string(std::chrono::duration_cast<std::chrono::seconds>(kCloseWait).count()) +
             " s; it may end early, and is written out when the disk takes it");
   s.behind = s.behind || said;
+}
+
+void RecordWriter::close() {
+  if (!finish(std::chrono::duration_cast<std::chrono::milliseconds>(kCloseWait))) give_up();
 }
 
 bool RecordWriter::reached_limit() const noexcept {

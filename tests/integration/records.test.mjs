@@ -274,6 +274,68 @@ test('a disk that stalls at a motion\'s end holds up nothing: state, E-STOP and 
   }
 });
 
+// A disk that stalls the record's last rows when a motion ends (the record is a FIFO held
+// open but not read: the rows fill the pipe, then each write waits, as on a hung disk). Every
+// request that needs the controller is answered while the motion waits for its record; the
+// motion ends once the disk gives up (about a second), saying its record may end early, and
+// the rows follow once the disk takes them.
+test('a disk that stalls a record\'s last rows at a motion\'s end holds up no request; the motion ends and says so', async () => {
+  const s = await startServer();
+  const watcher = openStream(s, { token: TOKENS.observer });
+  let reader;
+  try {
+    await watcher.opened;
+    const fifo = path.join(s.dataDir, 'records', 'm-000001.csv');
+    assert.equal(spawnSync('mkfifo', [fifo]).status, 0, 'mkfifo');
+    reader = fs.openSync(fifo, fs.constants.O_RDONLY | fs.constants.O_NONBLOCK);
+    assert.equal((await api(s, 'POST', '/api/v1/lock', { token: op, body: {} })).status, 200);
+    const here = (await api(s, 'GET', '/api/v1/state', { token: op })).json.x;
+    // 1 cm from where the arm is at 1 cm/s: about 1.2 s, more rows than a pipe takes.
+    const slow = { mode: 'high', waypoints: [here, [here[0] + 0.01, here[1], here[2]]], velocity: 0.01 };
+    const m = await api(s, 'POST', '/api/v1/motions', { token: op, body: slow });
+    assert.equal(m.status, 201, m.body);
+    assert.equal(m.json.id, 'm-000001');
+    // GET /state, six at a time (more than the server's I/O threads), from the start until the
+    // motion has ended: the slowest answer.
+    let slowest = 0;
+    let ended;
+    const t0 = Date.now();
+    while (!ended && Date.now() - t0 < 20000) {
+      const asked = Date.now();
+      const answers = await Promise.all(Array.from({ length: 6 }, () => api(s, 'GET', '/api/v1/state', { token: TOKENS.observer, timeoutMs: 5000 })));
+      slowest = Math.max(slowest, Date.now() - asked);
+      for (const a of answers) assert.equal(a.status, 200, a.body);
+      const j = (await api(s, 'GET', `/api/v1/motions/${m.json.id}`, { token: op, timeoutMs: 5000 })).json;
+      if (j.status !== 'queued' && j.status !== 'running') ended = j;
+      await sleep(20);
+    }
+    console.log(`stalled record: the slowest of the states asked during the motion and its end answered in ${slowest} ms; the motion ended ${ended?.status} after ${Date.now() - t0} ms`);
+    assert.ok(ended, 'the motion ended');
+    assert.equal(ended.status, 'done');
+    assert.match(ended.record_error, /the disk stalled/);
+    assert.ok(slowest < 500, `a state waited ${slowest} ms for the disk`);
+    const failed = await watcher.waitFor((x) => x.type === 'event' && x.event === 'record_failed', 3000);
+    assert.equal(failed.motion_id, m.json.id);
+    await watcher.waitFor((x) => x.type === 'event' && x.event === 'motion_done' && x.motion_id === m.json.id, 3000);
+    // The disk comes back: every row is written, whole.
+    const csv = spawnSync('cat', [fifo], { encoding: 'utf8', timeout: 10000 }).stdout;
+    const f = recordFigures(csv);
+    assert.equal(f.gaps, 0);
+    assert.ok(f.rows >= ended.summary.samples, `${f.rows} rows for ${ended.summary.samples} samples`);
+    // And the arm moves again.
+    await waitIdle(s);
+    const next = await api(s, 'POST', '/api/v1/motions', { token: op, timeoutMs: 3000, body: { ...slow, velocity: 0.02, waypoints: [...slow.waypoints].reverse() } });
+    assert.equal(next.status, 201, next.body);
+    assert.equal((await waitMotion(s, next.json.id, (j) => j.status !== 'queued' && j.status !== 'running')).status, 'done');
+  } finally {
+    if (reader !== undefined) fs.closeSync(reader);
+    watcher.close();
+    const killer = setTimeout(() => s.proc.kill('SIGKILL'), 10000);
+    await s.stop();
+    clearTimeout(killer);
+  }
+});
+
 // A live session's record grows as long as the session runs: `records.max_record_bytes` ends
 // it with the last whole row, and the session goes on, as the arm does not depend on its record.
 test('a live session whose record reaches records.max_record_bytes goes on, unrecorded, and says how to record longer ones', async () => {

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -463,6 +464,95 @@ TEST(MotionRecord, AMotionWhoseDiskStallsEndsAsPlannedAndSaysItsRecordEndsWhereT
   expect_whole_rows(lines, newline);
   EXPECT_GE(lines.size() - 1, control::RecordWriter::kDefaultQueueRows - 1);
   fs::remove_all(options.records_dir);
+}
+
+// The real-time Controller's engine (finish_records_later): a motion's end waits for its
+// record's last rows for kRecordInlineWait at most, under the engine's lock that every request
+// needs; a disk that holds them longer is waited for by later rounds, and the motion ends once
+// the disk takes them, or after kRecordWait with the record's error.
+TEST(MotionRecord, AMotionsEndHoldsTheEngineBrieflyWhateverTheDiskAndEndsWhenItsRecordIsWritten) {
+  const arm::RobotConfig config = robot();
+  const planner::MotionRequest request = step_from_home(config);  // 800 rows: more than a pipe takes
+  struct Run {
+    control::MotionInfo info;
+    double longest_round_ms = 0;
+    double ended_after_s = 0;  // from the loop's end of the motion to the motion's end
+    std::vector<std::string> lines;
+    bool newline = false;
+    int motion_done_events = 0;
+  };
+  const auto run = [&](const std::string& name, bool drain_early) {
+    control::EngineOptions options = engine_options(name);
+    options.finish_records_later = true;
+    control::LockstepSystem system(config, options, config.home);
+    const fs::path file = options.records_dir / "m-000001.csv";
+    EXPECT_EQ(::mkfifo(file.c_str(), 0600), 0) << std::strerror(errno);
+    const int reader = ::open(file.c_str(), O_RDONLY | O_NONBLOCK);  // open, read later
+    EXPECT_GE(reader, 0) << std::strerror(errno);
+    std::string drained;
+    std::thread drain;
+    const auto start_drain = [&] {
+      drain = std::thread([&] {  // the disk comes back
+        ::fcntl(reader, F_SETFL, 0);
+        char buf[65536];
+        for (ssize_t n; (n = ::read(reader, buf, sizeof buf)) > 0 || (n < 0 && errno == EINTR);) {
+          if (n > 0) drained.append(buf, static_cast<std::size_t>(n));
+        }
+      });
+    };
+    Run r;
+    system.step();
+    control::PlanResult plan = system.engine().plan(request, system.engine().hold_position());
+    const std::string id = system.engine().start_motion(request, std::move(plan)).id;
+    std::optional<std::chrono::steady_clock::time_point> loop_done;
+    bool seen_track = false;
+    for (int k = 0; k < 200000 && system.engine().busy(); ++k) {
+      control::PumpOutput out;
+      const auto t0 = std::chrono::steady_clock::now();
+      system.step(&out);
+      const auto t1 = std::chrono::steady_clock::now();
+      r.longest_round_ms =
+          std::max(r.longest_round_ms, std::chrono::duration<double, std::milli>(t1 - t0).count());
+      for (const auto& e : out.events) r.motion_done_events += e.event == "motion_done";
+      // The loop has executed every sample: it holds after tracking.
+      seen_track = seen_track || system.loop().mode() == rt::LoopMode::track;
+      if (!loop_done && seen_track && system.loop().mode() == rt::LoopMode::hold) loop_done = t1;
+      if (drain_early && loop_done && !drain.joinable() && t1 - *loop_done > std::chrono::milliseconds(200))
+        start_drain();
+      if (system.engine().busy()) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    EXPECT_FALSE(system.engine().busy());
+    if (loop_done)
+      r.ended_after_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - *loop_done).count();
+    r.info = *system.engine().motion(id);
+    if (!drain.joinable()) start_drain();
+    drain.join();
+    ::close(reader);
+    r.lines = lines_of_text(drained, r.newline);
+    fs::remove_all(options.records_dir);
+    return r;
+  };
+
+  // The disk takes the last rows 0.2 s after the motion's end: the motion ends then, whole.
+  const Run late = run("end-late", true);
+  EXPECT_EQ(late.info.status, control::MotionStatus::done) << late.info.message;
+  EXPECT_EQ(late.info.record_error, "");
+  EXPECT_LT(late.longest_round_ms, 200.0) << "a round waited for the disk";
+  EXPECT_GT(late.ended_after_s, 0.15);
+  EXPECT_LT(late.ended_after_s, 0.9);
+  EXPECT_EQ(late.motion_done_events, 1);
+  expect_whole_rows(late.lines, late.newline);
+  EXPECT_GE(late.lines.size() - 1, late.info.summary->samples);
+
+  // The disk takes nothing: the motion ends after about a second, saying the record may end early.
+  const Run stalled = run("end-stalled", false);
+  EXPECT_EQ(stalled.info.status, control::MotionStatus::done) << stalled.info.message;
+  EXPECT_NE(stalled.info.record_error.find("the disk stalled"), std::string::npos)
+      << stalled.info.record_error;
+  EXPECT_LT(stalled.longest_round_ms, 200.0) << "a round waited for the disk";
+  EXPECT_GT(stalled.ended_after_s, 0.8);
+  EXPECT_EQ(stalled.motion_done_events, 1);
+  expect_whole_rows(stalled.lines, stalled.newline);  // written out when the disk came back
 }
 
 TEST(MotionRecord, ASummaryTheDiskCannotTakeIsSaidInTheMotionKeptInMemory) {

@@ -42,6 +42,10 @@ struct EngineOptions {
   double settle_tolerance_m = 5e-5;      // motion complete once within this of its end
   double settle_timeout_s = 0.5;
   MotionInfoCodec motion_info_codec;  // summaries' file form; none: not persisted (motion_history.hpp)
+  // A motion's record that its disk has not finished within kRecordInlineWait of the motion's
+  // end is waited for by later pump() rounds, not by the caller (who holds the engine's lock):
+  // the real-time Controller. Off, close_motion waits for it (lockstep runs, in step).
+  bool finish_records_later = false;
 };
 
 struct PumpOutput {
@@ -86,6 +90,10 @@ class MotionEngine {
 
   StateSnapshot state() const;
   bool busy() const noexcept { return active_ != nullptr; }
+  // A motion's end waits this long for its record's last rows under the caller's lock, and
+  // this long in all (then the record's error says the disk stalled).
+  static constexpr std::chrono::milliseconds kRecordInlineWait{20};
+  static constexpr std::chrono::milliseconds kRecordWait{1000};
   std::vector<MotionInfo> motions() const;
   std::optional<MotionInfo> motion(const std::string& id) const;
   std::optional<std::filesystem::path> record_path(const std::string& id) const;
@@ -106,7 +114,14 @@ class MotionEngine {
   std::size_t feed_live(Active& motion, PumpOutput& out);
   void observe(const rt::Measurement& m, PumpOutput& out);
   void track(Active& motion, const rt::Measurement& m, const Vec3& x_ref, const Vec3& x, PumpOutput& out);
+  // The motion is over: its record is finished, then it ends (end_motion) as `status`. A
+  // record the disk has not taken within kRecordInlineWait is left to finish while the engine
+  // goes on (the real-time Controller: EngineOptions::finish_records_later); reap_ending()
+  // ends the motion once it has, or after kRecordWait with the record's error (at
+  // once should `last_chance` be true and the record not finished within `wait`).
   void close_motion(MotionStatus status, const std::string& message, PumpOutput& out);
+  void reap_ending(PumpOutput& out, std::chrono::milliseconds wait, bool last_chance);
+  void end_motion(PumpOutput& out);
   void increment_done(Active& motion, uint64_t seq, PumpOutput& out);
   // Once writing the motion's record failed: said in its info and in a "record_failed" event.
   void note_record_error(Active& motion, PumpOutput& out);

@@ -7,6 +7,7 @@
 // calls write() every cycle never waits for the disk, so a slow or stalled disk cannot starve
 // the control loop of samples. A disk that falls further behind than the queue holds ends
 // the record, as a full disk does.
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -45,8 +46,15 @@ class RecordWriter {
   void flush();
   // Writes what is queued, flushes, closes the file and stops the thread: returns once the
   // record is whole on disk (or has failed), or after 1 s of a stalled disk, which is then
-  // the error (the thread finishes the file when the disk lets it).
+  // the error (the thread finishes the file when the disk lets it). finish() and give_up().
   void close();
+  // Asks the thread to write what is queued, flush and close the file (once), and waits up to
+  // `wait` (0: not at all) for it. True once the record is whole on disk or has failed, and
+  // the thread is gone; false while the disk holds it: ask again, or give_up().
+  bool finish(std::chrono::milliseconds wait);
+  // Stops waiting for a record that finish() has not seen finished: that is then the error
+  // (the disk stalled), and the thread finishes the file when the disk lets it.
+  void give_up();
   const std::filesystem::path& path() const noexcept { return path_; }
   // Why the record ends early, or empty; said as soon as it is met, and never changed:
   // - the file failed (the disk full, an I/O error: strerror's text): nothing more is
