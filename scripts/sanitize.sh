@@ -44,7 +44,10 @@ integration() {  # dir suites...
     rm -f "$dir/server-$suite.log"
     local ubsan=$UBSAN_OPTIONS  # estop_reach runs telerobotd out of descriptors: see the file
     [ "$suite" = estop_reach ] && ubsan="$ubsan:suppressions=$root/tests/sanitizers/ubsan-fd-exhaustion.supp"
+    local stall="$root/$normal/tests/telerobot-test-stall-file"  # disk.test.mjs's hung disk
+    [ -x "$stall" ] || stall=
     UBSAN_OPTIONS=$ubsan TELEROBOTD="$root/$dir/bin/telerobotd" TELEROBOTCTL="$root/$normal/bin/telerobotctl" TELEROBOT_SOURCE_DIR="$root" \
+      TELEROBOT_STALL_FILE="$stall" \
       TELEROBOT_SERVER_LOG="$root/$dir/server-$suite.log" timeout -k 10 600 node --test "tests/integration/$suite.test.mjs" >"$dir/integration-$suite.log" 2>&1 \
       || { failed=1; log "FAILED: $suite (log: $dir/integration-$suite.log)"; tail -60 "$dir/integration-$suite.log"
         grep -E -A30 "ERROR: |runtime error|WARNING: ThreadSanitizer|SUMMARY: " "$dir/server-$suite.log" | head -80; }
@@ -77,9 +80,9 @@ run() {  # kind
   fi
   if [ "$kind" = asan ]; then
     integration "$dir" routes bad_input motion stream stream_writes records limits hostile estop_reach authz bounded network \
-      operator_motion || status=1
+      operator_motion disk || status=1
   else
-    integration "$dir" stream stream_writes estop_reach authz || status=1
+    integration "$dir" stream stream_writes estop_reach authz disk || status=1
   fi
   return $status
 }

@@ -30,6 +30,7 @@ add_library(telerobot_server STATIC
   src/api_stream.cpp
   src/api_routes.cpp
   src/worker.cpp
+  src/disk_pool.cpp
   src/connection_registry.cpp
   src/static_files.cpp
   src/stream_hub.cpp

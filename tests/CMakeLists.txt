@@ -4,6 +4,7 @@ include(GoogleTest)
 # Every tests/unit/test_*.cpp is one GoogleTest executable linked against the core libraries.
 file(GLOB TELEROBOT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
 list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_supervision\\.cpp$")  # built below
+list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_disk_pool\\.cpp$")  # built below
 if(TELEROBOT_SANITIZE)
   # It replaces malloc to count the loop's allocations, which the sanitizers' own allocator forbids.
   list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_loop_no_allocation\\.cpp$")
@@ -34,6 +35,14 @@ if(TELEROBOT_BUILD_SERVER)
     PRIVATE spdlog::spdlog PkgConfig::SYSTEMD GTest::gtest GTest::gtest_main Threads::Threads)
   set_target_properties(test_supervision PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   gtest_discover_tests(test_supervision DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+
+  # The disk's threads, likewise (their one file and spdlog).
+  add_executable(test_disk_pool unit/test_disk_pool.cpp ${PROJECT_SOURCE_DIR}/server/src/disk_pool.cpp)
+  telerobot_warnings(test_disk_pool)
+  target_include_directories(test_disk_pool PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+  target_link_libraries(test_disk_pool PRIVATE spdlog::spdlog GTest::gtest GTest::gtest_main Threads::Threads)
+  set_target_properties(test_disk_pool PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(test_disk_pool DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endif()
 
 # telerobotctl's link line, as a reader should find it: no MuJoCo, no real-time core, no
@@ -69,6 +78,20 @@ set_tests_properties(bench_plan_prints_four_cases PROPERTIES LABELS unit TIMEOUT
 
 if(TELEROBOT_BUILD_SERVER AND TARGET telerobot::server)
   add_subdirectory(fuzz)
+endif()
+
+# A file on a disk that hangs (tools/stall_file.c, FUSE), for tests/integration/disk.test.mjs.
+find_package(PkgConfig)
+if(PKG_CONFIG_FOUND)
+  pkg_check_modules(FUSE3 IMPORTED_TARGET fuse3)
+endif()
+if(FUSE3_FOUND)
+  enable_language(C)
+  add_executable(telerobot-test-stall-file tools/stall_file.c)
+  target_link_libraries(telerobot-test-stall-file PRIVATE PkgConfig::FUSE3 Threads::Threads)
+  set_target_properties(telerobot-test-stall-file PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+else()
+  message(STATUS "fuse3 not found: disk.test.mjs cannot hang a disk (install libfuse3-dev)")
 endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)

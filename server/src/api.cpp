@@ -6,6 +6,7 @@
 #include <chrono>
 
 #include "api_call.hpp"
+#include "disk_pool.hpp"
 #include "json_body.hpp"
 #include "live_watchdog.hpp"
 #include "metrics.hpp"
@@ -64,7 +65,7 @@ void method_not_allowed(const std::string& allow) {
 }
 
 Api::Api(const ServerConfig& config, control::ControllerApi& controller, Auth& auth, OperatorLock& lock,
-         Metrics& metrics, StreamHub& hub, LiveWatchdog& watchdog, Worker& worker)
+         Metrics& metrics, StreamHub& hub, LiveWatchdog& watchdog, Worker& worker, DiskPool& disk)
     : config_(config),
       controller_(controller),
       auth_(auth),
@@ -73,6 +74,7 @@ Api::Api(const ServerConfig& config, control::ControllerApi& controller, Auth& a
       hub_(hub),
       watchdog_(watchdog),
       worker_(worker),
+      disk_(disk),
       static_(config.resolve(config.web_root)),
       commands_(config.limits.commands_per_s, config.limits.command_burst),
       increments_(config.limits.increments_per_s, config.limits.increment_burst) {}
@@ -218,23 +220,43 @@ void Api::handle(const ApiRequest& request, Reply reply,
   }
 }
 
-void Api::offload(const CallPtr& call, std::function<ApiResponse()> job) {
-  const bool queued = worker_.submit([this, call, job = std::move(job)] {
+ApiResponse Api::answer_of(const std::function<ApiResponse()>& job, const char* what) noexcept {
+  try {
     try {
-      finish(*call, job());
+      return job();
     } catch (const HttpError& e) {
-      finish(*call, error_response(e.status, e.code, e.message));
+      return error_response(e.status, e.code, e.message);
     } catch (const Error& e) {
-      finish(*call, error_response(http_status(e.kind()), e.code(), e.what()));
+      return error_response(http_status(e.kind()), e.code(), e.what());
     } catch (const std::exception& e) {
-      spdlog::error("planning failed: {}", printable(e.what(), 200));
-      finish(*call, error_response(500, "internal", "the server failed to plan this request"));
+      spdlog::error("{} failed: {}", what, printable(e.what(), 200));
+      return error_response(500, "internal", std::string("the server failed to ") + what + " this request");
     }
-  });
+  } catch (...) {
+    return error_response(500, "internal", "the server failed to answer this request");
+  }
+}
+
+void Api::offload(const CallPtr& call, std::function<ApiResponse()> job) {
+  const bool queued =
+      worker_.submit([this, call, job = std::move(job)] { finish(*call, answer_of(job, "plan")); });
   if (!queued)
     throw HttpError{503, "busy",
                     "the planner already has " + std::to_string(worker_.max_queued()) +
                         " requests waiting; try again in a moment"};
+}
+
+void Api::offload_disk(const CallPtr& call, std::function<ApiResponse()> job) {
+  // The job may be left behind on a hung disk past the server's end (disk_pool.hpp): `this`
+  // is used only in delivering, which never happens once the pool has stopped.
+  const bool queued = disk_.submit([this, call, job = std::move(job)](const DiskPool::Deliver& deliver) {
+    ApiResponse r = answer_of(job, "read");
+    deliver([&] { finish(*call, std::move(r)); });
+  });
+  if (!queued)
+    throw HttpError{503, "busy",
+                    "the server's disk is busy (" + std::to_string(disk_.max_queued()) +
+                        " reads waiting); try again in a moment"};
 }
 
 void Api::reply_when_taken(const CallPtr& call, std::function<ApiResponse()> answer) {
@@ -251,13 +273,16 @@ Api::Answer Api::get_metrics(const CallPtr& call, std::string_view) {
   authenticate(*call, false);
   ApiResponse r;
   r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+  const DiskPool::Backlog disk = disk_.backlog();
+  metrics_.disk_reads_waiting = disk.jobs;
+  metrics_.disk_read_wait_s = disk.oldest_wait_s;
   r.body = metrics_.render(controller_.metrics());
   return r;
 }
 
-ApiResponse Api::static_file(const ApiRequest& req, std::string_view path) {
-  if (req.method != "GET") method_not_allowed("GET");
-  auto f = static_.resolve(path);
+ApiResponse Api::static_file(const StaticFiles& files, const std::string& method, std::string_view path) {
+  if (method != "GET") method_not_allowed("GET");
+  auto f = files.resolve(path);
   if (!f) throw Error(ErrorKind::not_found, "not_found", "no such page or file");
   ApiResponse r;
   r.content_type = f->content_type;

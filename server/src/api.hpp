@@ -31,6 +31,7 @@ class StreamHub;
 class StreamClient;
 class LiveWatchdog;
 class Worker;
+class DiskPool;
 
 struct ApiRequest {
   std::string method;  // "GET", "POST", ...
@@ -45,8 +46,13 @@ struct ApiResponse {
   std::string content_type = "application/json";
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;
-  std::filesystem::path file;          // when set, the body is this file...
-  std::optional<uint64_t> file_bytes;  // ...or its first file_bytes bytes
+  // When set, the body is this file (read by the session on the disk's threads), up to its
+  // last newline if `file_whole_rows` (a record being written, or cut short). A file that is
+  // not there (or not a regular file) is answered 404 with this code and message.
+  std::filesystem::path file;
+  bool file_whole_rows = false;
+  std::string file_missing_code;
+  std::string file_missing_message;
 };
 
 class Api {
@@ -55,7 +61,7 @@ class Api {
   using Reply = std::function<void(ApiResponse)>;
 
   Api(const ServerConfig& config, control::ControllerApi& controller, Auth& auth, OperatorLock& lock,
-      Metrics& metrics, StreamHub& hub, LiveWatchdog& watchdog, Worker& worker);
+      Metrics& metrics, StreamHub& hub, LiveWatchdog& watchdog, Worker& worker, DiskPool& disk);
 
   // The origins a cookie-authenticated browser may come from, once the port is known.
   void set_own_origins(std::vector<std::string> origins);
@@ -135,10 +141,14 @@ class Api {
   Principal authenticate(const Call& call, bool want_operator) const;
   void command_gate(const Principal& who, bool needs_lock);
   nlohmann::json body_json(const ApiRequest& req, bool allow_empty) const;
-  ApiResponse static_file(const ApiRequest& req, std::string_view path);
+  // Runs on the disk's threads, and may outlive the Api there: nothing of `this`.
+  static ApiResponse static_file(const StaticFiles& files, const std::string& method, std::string_view path);
   bool origin_allowed(const std::string& origin) const;
   // Runs `job` on the worker; its answer (or its error) completes `call`.
   void offload(const CallPtr& call, std::function<ApiResponse()> job);
+  // The same on the disk's threads (disk_pool.hpp), for what touches the file system.
+  void offload_disk(const CallPtr& call, std::function<ApiResponse()> job);
+  static ApiResponse answer_of(const std::function<ApiResponse()>& job, const char* what) noexcept;
   // Answers with the state once the loop has taken what was just commanded.
   void reply_when_taken(const CallPtr& call, std::function<ApiResponse()> answer);
   void finish(Call& call, ApiResponse response) noexcept;
@@ -151,6 +161,7 @@ class Api {
   StreamHub& hub_;
   LiveWatchdog& watchdog_;
   Worker& worker_;
+  DiskPool& disk_;
   StaticFiles static_;
   RateLimiter commands_;
   RateLimiter increments_;

@@ -1,8 +1,6 @@
 // The routes that move the arm or plan: plans, motions, increments, stop, reset, estop.
 #include <spdlog/spdlog.h>
 
-#include <fstream>
-
 #include "api.hpp"
 #include "api_call.hpp"
 #include "json_body.hpp"
@@ -12,25 +10,6 @@
 namespace telerobot::server {
 
 using nlohmann::json;
-
-namespace {
-
-// Bytes of `file` up to and including its last newline: the complete rows of a record that
-// is still being written. Reads at most the last 64 KiB.
-uint64_t complete_rows_bytes(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary | std::ios::ate);
-  if (!in) return 0;
-  const auto size = static_cast<uint64_t>(in.tellg());
-  constexpr uint64_t kWindow = 64 * 1024;
-  const uint64_t from = size > kWindow ? size - kWindow : 0;
-  std::string tail(size - from, '\0');
-  in.seekg(static_cast<std::streamoff>(from));
-  in.read(tail.data(), static_cast<std::streamsize>(tail.size()));
-  const auto nl = tail.rfind('\n');
-  return nl == std::string::npos ? 0 : from + nl + 1;
-}
-
-}  // namespace
 
 Api::Answer Api::get_motions(const CallPtr& call, std::string_view) {
   authenticate(*call, false);
@@ -72,23 +51,25 @@ Api::Answer Api::get_record(const CallPtr& call, std::string_view id) {
 }
 
 ApiResponse Api::record_csv(const std::string& id, const control::MotionInfo& info) {
+  // No file operation here, on the I/O thread: the session opens and reads the file on the
+  // disk's threads, and answers 404 with this if it is not there.
   const auto record = controller_.record_path(id);
-  std::error_code ec;
-  if (!record || !std::filesystem::is_regular_file(*record, ec))
-    throw Error(ErrorKind::not_found, "record_not_found",
-                "motion " + id + " has no record (retention may have removed it)");
+  const std::string missing = "motion " + id + " has no record (retention may have removed it)";
+  if (!record) throw Error(ErrorKind::not_found, "record_not_found", missing);
   ApiResponse r;
   r.content_type = "text/csv; charset=utf-8";
   r.file = *record;  // streamed from the file in chunks, never read whole into memory
+  r.file_missing_code = "record_not_found";
+  r.file_missing_message = missing;
   if (!info.record_error.empty()) {
     // Writing it failed: the whole rows it has, and why it ends early (ASCII, our text and
     // strerror's).
-    r.file_bytes = complete_rows_bytes(*record);
+    r.file_whole_rows = true;
     r.headers.emplace_back("X-Record-Complete", "false");
     r.headers.emplace_back("X-Record-Error", info.record_error);
   } else if (info.status == control::MotionStatus::running || info.status == control::MotionStatus::queued) {
     // Still being written: the complete rows written so far.
-    r.file_bytes = complete_rows_bytes(*record);
+    r.file_whole_rows = true;
     r.headers.emplace_back("X-Record-Complete", "false");
   } else {
     r.headers.emplace_back("X-Record-Complete", "true");

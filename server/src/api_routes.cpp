@@ -136,7 +136,11 @@ std::optional<ApiResponse> Api::route(const CallPtr& call, std::string_view path
     case RouteMatch::Miss::static_file:
       break;
   }
-  return static_file(call->req, path);
+  // Finding the file (it follows links) touches the disk: on the disk's threads.
+  offload_disk(call, [files = static_, method = call->req.method, path = std::string(path)] {
+    return static_file(files, method, path);
+  });
+  return std::nullopt;
 }
 
 }  // namespace telerobot::server

@@ -1,12 +1,19 @@
 #include "http_session.hpp"
 
+#include <fcntl.h>
 #include <spdlog/spdlog.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <boost/beast/websocket.hpp>
+#include <cerrno>
+#include <cstring>
 
 #include "api.hpp"
+#include "disk_pool.hpp"
 #include "http_request.hpp"
 #include "json_body.hpp"
-#include "limited_file.hpp"
 #include "metrics.hpp"
 #include "net_fail.hpp"
 #include "websocket_session.hpp"
@@ -159,30 +166,106 @@ void HttpSession::write(std::shared_ptr<Message> res, bool close) {
   });
 }
 
+// A file being sent: opened and read in chunks on the disk's threads (disk_pool.hpp), written
+// here. Shared with the job reading it, which may outlive the session on a hung disk.
+struct HttpSession::FileTransfer {
+  static constexpr std::size_t kChunk = 64 * 1024;
+  ApiResponse meta;
+  bool keep_alive = false;
+  unsigned version = 11;
+  int fd = -1;
+  uint64_t size = 0;    // what is sent: the file's size when opened, or its whole rows
+  uint64_t offset = 0;  // read so far
+  std::vector<char> buf;
+  std::size_t n = 0;  // bytes of buf to send next
+  int error = 0;      // errno of the open or of a read; ENOENT for what is not a regular file
+  bool cut = false;   // the file ended before `size`
+  http::response<http::buffer_body> res;
+  std::optional<http::response_serializer<http::buffer_body>> serializer;
+
+  FileTransfer() = default;
+  FileTransfer(const FileTransfer&) = delete;
+  FileTransfer& operator=(const FileTransfer&) = delete;
+  ~FileTransfer() {
+    if (fd >= 0) ::close(fd);
+  }
+
+  // On a disk thread: may block as long as the disk does.
+  void open() {
+    // O_NONBLOCK: a FIFO put where a file should be must not hold the thread either.
+    fd = ::open(meta.file.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK);
+    if (fd < 0) {
+      error = errno;
+      return;
+    }
+    struct stat st {};
+    if (::fstat(fd, &st) != 0) {
+      error = errno;
+      return;
+    }
+    if (!S_ISREG(st.st_mode)) {
+      error = ENOENT;
+      return;
+    }
+    ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);  // a file system may honour it
+    size = static_cast<uint64_t>(st.st_size);
+    if (meta.file_whole_rows) size = whole_rows(size);
+    if (error == 0) read_chunk();
+  }
+
+  // Up to the last newline within the file's last 64 KB (a record still being written, or cut).
+  uint64_t whole_rows(uint64_t file_size) {
+    const uint64_t from = file_size > kChunk ? file_size - kChunk : 0;
+    std::vector<char> tail(static_cast<std::size_t>(file_size - from));
+    const std::size_t got = read_at(tail.data(), tail.size(), from);
+    if (error != 0) return 0;
+    for (std::size_t i = got; i > 0; --i)
+      if (tail[i - 1] == '\n') return from + i;
+    return 0;
+  }
+
+  void read_chunk() {
+    const auto want = static_cast<std::size_t>(std::min<uint64_t>(kChunk, size - offset));
+    if (buf.size() < want) buf.resize(want);
+    n = read_at(buf.data(), want, offset);
+    offset += n;
+    if (error == 0 && n < want) cut = true;
+  }
+
+  std::size_t read_at(char* to, std::size_t want, uint64_t at) {
+    std::size_t got = 0;
+    while (got < want) {
+      const ssize_t r = ::pread(fd, to + got, want - got, static_cast<off_t>(at + got));
+      if (r > 0) {
+        got += static_cast<std::size_t>(r);
+      } else if (r == 0) {
+        break;
+      } else if (errno != EINTR) {
+        error = errno;
+        break;
+      }
+    }
+    return got;
+  }
+};
+
 void HttpSession::send(ApiResponse&& r, bool keep_alive) {
   const unsigned version = parser_ ? parser_->get().version() : 11;
   const bool close = !keep_alive;
   if (!r.file.empty()) {
-    using FileBody = http::basic_file_body<LimitedFile>;
-    FileBody::value_type body;
-    beast::error_code ec;
-    LimitedFile file;
-    file.open(r.file.c_str(), beast::file_mode::scan, ec);
-    if (!ec && r.file_bytes) file.set_limit(*r.file_bytes);
-    if (!ec) body.reset(std::move(file), ec);
-    if (!ec) {
-      auto res = std::make_shared<http::response<FileBody>>(
-          std::piecewise_construct, std::make_tuple(std::move(body)),
-          std::make_tuple(static_cast<http::status>(r.status), version));
-      common_headers(*res, r);
-      res->keep_alive(keep_alive);
-      res->prepare_payload();
-      return write(std::move(res), close);
-    }
-    r.status = 404;
-    r.file.clear();
-    r.content_type = "application/json";
-    r.body = error_json("not_found", "the file cannot be read");
+    auto t = std::make_shared<FileTransfer>();
+    t->meta = std::move(r);
+    t->keep_alive = keep_alive;
+    t->version = version;
+    file_ = t;
+    if (read_file(true)) return;
+    file_.reset();
+    ApiResponse busy;
+    busy.status = 503;
+    busy.body = error_json("busy", "the server's disk is busy (" + std::to_string(ctx_.disk.max_queued()) +
+                                       " reads waiting); try again in a moment");
+    busy.headers.emplace_back("Retry-After", "1");
+    return send(std::move(busy), keep_alive);
   }
   auto res =
       std::make_shared<http::response<http::string_body>>(static_cast<http::status>(r.status), version);
@@ -191,6 +274,70 @@ void HttpSession::send(ApiResponse&& r, bool keep_alive) {
   res->keep_alive(keep_alive);
   res->prepare_payload();
   write(std::move(res), close);
+}
+
+bool HttpSession::read_file(bool first) {
+  // The job holds the session (no read or write of ours is pending meanwhile); a job the disk
+  // holds past the server's end is left behind whole (disk_pool.hpp).
+  return ctx_.disk.submit(
+      [self = shared_from_this(), t = file_, first](const DiskPool::Deliver& deliver) {
+        if (first)
+          t->open();
+        else
+          t->read_chunk();
+        deliver(
+            [&] { net::post(self->stream_.get_executor(), [self, first] { self->on_file_read(first); }); });
+      },
+      !first);
+}
+
+void HttpSession::on_file_read(bool first) {
+  FileTransfer& t = *file_;
+  const bool close = !t.keep_alive;
+  if (first) {
+    if (t.error != 0) {
+      ApiResponse missing;
+      missing.status = 404;
+      missing.body = t.meta.file_missing_code.empty()
+                         ? error_json("not_found", "the file cannot be read")
+                         : error_json(t.meta.file_missing_code, t.meta.file_missing_message);
+      const bool keep_alive = t.keep_alive;
+      file_.reset();
+      return send(std::move(missing), keep_alive);
+    }
+    t.res = http::response<http::buffer_body>(static_cast<http::status>(t.meta.status), t.version);
+    common_headers(t.res, t.meta);
+    t.res.content_length(t.size);
+    t.res.keep_alive(t.keep_alive);
+    t.serializer.emplace(t.res);
+  } else if (t.error != 0 || t.cut) {
+    // The file shrank or failed under us: the length sent cannot be met, so the connection ends.
+    spdlog::warn("{}: {} while it was sent", t.meta.file.string(),
+                 t.error != 0 ? std::strerror(t.error) : "the file ended early");
+    file_.reset();
+    return do_close();
+  }
+  auto& body = t.res.body();
+  body.data = t.n > 0 ? t.buf.data() : nullptr;
+  body.size = t.n;
+  body.more = t.offset < t.size;
+  beast::get_lowest_layer(stream_).expires_after(secs(ctx_.config.limits.idle_timeout_s));
+  http::async_write(stream_, *t.serializer,
+                    [self = shared_from_this(), close](beast::error_code ec, std::size_t) {
+                      if (ec == http::error::need_buffer) ec = {};
+                      if (ec) {
+                        self->file_.reset();
+                        return fail(ec, "write");
+                      }
+                      if (self->file_->serializer->is_done()) {
+                        self->file_.reset();
+                        return self->on_write(close, {}, 0);
+                      }
+                      if (!self->read_file(false)) {  // the server is ending
+                        self->file_.reset();
+                        self->do_close();
+                      }
+                    });
 }
 
 void HttpSession::send_error_and_close(int status, const std::string& code, const std::string& message) {

@@ -34,6 +34,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void handle_request();
   void upgrade();
   void send(ApiResponse&& response, bool keep_alive);
+  // A file's body (ApiResponse::file): opened, then read chunk by chunk, on the disk's
+  // threads; written here as each chunk comes. false: the disk's queue is full.
+  bool read_file(bool first);
+  void on_file_read(bool first);
   template <class Message>
   void write(std::shared_ptr<Message> message, bool close);
   void on_write(bool close, boost::beast::error_code ec, std::size_t bytes);
@@ -48,7 +52,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   boost::beast::flat_buffer buffer_;
   std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
   std::shared_ptr<void> response_;  // keeps the message alive during the write
-  bool drain_ = false;              // read and discard what the peer still sends before closing
+  struct FileTransfer;
+  std::shared_ptr<FileTransfer> file_;  // the file being sent
+  bool drain_ = false;                  // read and discard what the peer still sends before closing
   std::size_t drained_ = 0;
   std::array<char, 16 * 1024> scratch_{};
 };

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "api.hpp"
+#include "disk_pool.hpp"
 #include "listener.hpp"
 #include "live_watchdog.hpp"
 #include "local_ca.hpp"
@@ -143,14 +144,17 @@ int run(const Flags& flags) {
   LiveWatchdog watchdog(ioc.get_executor(), controller, hub, metrics, config.watchdog_timeout_s);
   watchdog.set_controller_emits_event(true);  // halt_live() announces `watchdog` itself
   Worker plan_worker(config.limits.planner_threads, config.limits.max_queued_jobs);
-  Api api(config, controller, auth, lock, metrics, hub, watchdog, plan_worker);
+  // The console's files and the records are read on threads of their own: a hung disk holds
+  // those, never an I/O thread (disk_pool.hpp).
+  DiskPool disk(2, 64);
+  Api api(config, controller, auth, lock, metrics, hub, watchdog, plan_worker, disk);
   const std::size_t fds = raise_file_limit(config.limits.max_connections + 128);
   if (fds < config.limits.max_connections + 64)
     spdlog::warn(
         "open-file limit {} is below limits.max_connections {} (+64): accept backs off when it runs out", fds,
         config.limits.max_connections);
   ConnectionRegistry connections(config.limits.max_connections_per_address, config.limits.max_connections);
-  ServerContext ctx{config, api, metrics, hub, watchdog, tls, connections};
+  ServerContext ctx{config, api, metrics, hub, watchdog, tls, connections, disk};
 
   const auto endpoint = net::ip::tcp::endpoint(net::ip::make_address(config.bind), config.port);
   auto listener = std::make_shared<Listener>(ioc, endpoint, ctx);
@@ -233,6 +237,7 @@ int run(const Flags& flags) {
     stopper = std::thread([&] {
       planner::stop_planning();  // a plan being computed ends within milliseconds
       plan_worker.stop();
+      disk.stop(std::chrono::milliseconds(500));  // reads a hung disk holds are left behind
       controller.shutdown();
       net::post(ioc, [&] {
         hub.close_all();
@@ -267,6 +272,7 @@ int run(const Flags& flags) {
     mqtt->stop();  // the last state and `online: false`
   }
   ioc.drop_pending();
+  disk.stop(std::chrono::milliseconds(0));  // stopped already on a signal; no delivery after this
   spdlog::info("stopped");
   return 0;
 }

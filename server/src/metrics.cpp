@@ -81,6 +81,12 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   family(o, "telerobot_record_disk_wait_seconds", "gauge",
          "How long the oldest of them has waited: more than a second means the disk stalled.");
   o << "telerobot_record_disk_wait_seconds " << loop.summaries_oldest_wait_s << '\n';
+  family(o, "telerobot_disk_reads_waiting", "gauge",
+         "Reads of the console's files and of records queued or running on the disk's threads.");
+  o << "telerobot_disk_reads_waiting " << disk_reads_waiting.load() << '\n';
+  family(o, "telerobot_disk_read_wait_seconds", "gauge",
+         "How long the oldest of them has waited: more than a second means the disk stalled.");
+  o << "telerobot_disk_read_wait_seconds " << disk_read_wait_s.load() << '\n';
   family(o, "telerobot_plant_warnings_total", "counter", "Warnings of the simulated arm's physics (MuJoCo).");
   o << "telerobot_plant_warnings_total " << loop.plant_warnings << '\n';
   family(o, "telerobot_plant_errors_total", "counter", "Errors of the simulated arm's physics (MuJoCo).");

@@ -28,6 +28,9 @@ class Metrics {
   std::atomic<uint64_t> ws_messages_too_large{0};
   std::atomic<uint64_t> telemetry_samples_in{0};
   std::atomic<uint64_t> watchdog_trips{0};
+  // The disk's reads (disk_pool.hpp): queued and running, and the oldest one's wait, seconds.
+  std::atomic<uint64_t> disk_reads_waiting{0};
+  std::atomic<double> disk_read_wait_s{0.0};
   // The MQTT publisher (mqtt_publisher.hpp); rendered only when it is configured.
   std::atomic<bool> mqtt_enabled{false};
   std::atomic<int64_t> mqtt_connected{0};

@@ -10,6 +10,7 @@
 namespace telerobot::server {
 
 class Api;
+class DiskPool;
 class Metrics;
 class StreamHub;
 class LiveWatchdog;
@@ -22,6 +23,7 @@ struct ServerContext {
   LiveWatchdog& watchdog;
   boost::asio::ssl::context& tls;
   ConnectionRegistry& connections;
+  DiskPool& disk;  // reads the files that requests are answered with
   std::atomic<uint64_t> next_stream_id{1};
   std::atomic<bool> shutting_down{false};
 };

@@ -74,7 +74,8 @@ FuzzServer::FuzzServer()
       controller_(make_options(config_)),
       watchdog_(ioc_.get_executor(), controller_, hub_, metrics_, 0.5),
       worker_(0, 4),
-      api_(config_, controller_, auth_, lock_, metrics_, hub_, watchdog_, worker_) {
+      disk_(0, 4),
+      api_(config_, controller_, auth_, lock_, metrics_, hub_, watchdog_, worker_, disk_) {
   api_.set_own_origins({"https://127.0.0.1:8443", "https://localhost:8443"});
   controller_.set_event_sink([this](const control::Event&) {});
   controller_.start();

@@ -9,6 +9,7 @@
 
 #include "api.hpp"
 #include "auth.hpp"
+#include "disk_pool.hpp"
 #include "live_watchdog.hpp"
 #include "metrics.hpp"
 #include "operator_lock.hpp"
@@ -53,6 +54,7 @@ class FuzzServer {
   control::Controller controller_;
   server::LiveWatchdog watchdog_;
   server::Worker worker_;
+  server::DiskPool disk_;
   server::Api api_;
 };
 
