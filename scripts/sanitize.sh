@@ -68,7 +68,7 @@ run() {  # kind
   if [ "$kind" = asan ]; then
     targets+=(fuzz_http fuzz_stream fuzz_motion fuzz_frames fuzz_paths)
   else
-    units=(test_fifo test_supervision test_motion_start test_control_loop test_record test_motion_history)
+    units=(test_fifo test_supervision test_motion_start test_control_loop test_record test_motion_history test_disk_pool)
     targets+=("${units[@]}")
   fi
   cmake --build "$dir" -j "$jobs" --target "${targets[@]}"
