@@ -30,9 +30,6 @@ struct Row {
 
 constexpr auto kWriterPeriod = std::chrono::milliseconds(10);
 constexpr std::size_t kFlushRows = 100;  // 0.1 s of a 1 kHz loop
-// How long close() waits for the disk to take the last rows (a healthy one takes
-// milliseconds): the feeder that closes a record at a motion's end must not wait longer.
-constexpr auto kCloseWait = std::chrono::seconds(1);
 // How long the constructor waits for the file to be created, for the same reason.
 constexpr auto kOpenWait = std::chrono::seconds(1);
 
@@ -292,15 +289,15 @@ void RecordWriter::give_up() {
   s.running = false;
   // The disk holds the thread: it finishes the file when the disk lets it, on its own.
   pthread_detach(s.thread);
-  const bool said =
-      s.say("the disk stalled: finishing the record took more than " +
-            std::to_string(std::chrono::duration_cast<std::chrono::seconds>(kCloseWait).count()) +
-            " s; it may end early, and is written out when the disk takes it");
+  const bool said = s.say(
+      "the disk stalled: finishing the record took more than " +
+      std::to_string(std::chrono::duration_cast<std::chrono::seconds>(RecordWriter::kCloseWait).count()) +
+      " s; it may end early, and is written out when the disk takes it");
   s.behind = s.behind || said;
 }
 
 void RecordWriter::close() {
-  if (!finish(std::chrono::duration_cast<std::chrono::milliseconds>(kCloseWait))) give_up();
+  if (!finish(kCloseWait)) give_up();
 }
 
 bool RecordWriter::reached_limit() const noexcept {

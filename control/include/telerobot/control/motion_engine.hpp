@@ -93,7 +93,7 @@ class MotionEngine {
   // A motion's end waits this long for its record's last rows under the caller's lock, and
   // this long in all (then the record's error says the disk stalled).
   static constexpr std::chrono::milliseconds kRecordInlineWait{20};
-  static constexpr std::chrono::milliseconds kRecordWait{1000};
+  static constexpr std::chrono::milliseconds kRecordWait = RecordWriter::kCloseWait;  // as its error says
   std::vector<MotionInfo> motions() const;
   std::optional<MotionInfo> motion(const std::string& id) const;
   std::optional<std::filesystem::path> record_path(const std::string& id) const;

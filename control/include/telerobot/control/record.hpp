@@ -26,6 +26,9 @@ class RecordWriter {
       "cycle,t,phase,q_ref_1,q_ref_2,q_ref_3,q_1,q_2,q_3,x_ref,y_ref,z_ref,x,y,z,u_1,u_2,u_3,mode,flags";
   // Rows the queue holds: 8 s of a 1 kHz loop (1.2 MB).
   static constexpr std::size_t kDefaultQueueRows = 8192;
+  // How long close() waits for the disk to take the last rows (a healthy one takes
+  // milliseconds), and what give_up()'s error names.
+  static constexpr std::chrono::milliseconds kCloseWait{1000};
 
   // Starts the writing thread, which opens (truncates) the file, writes the header and
   // flushes it; returns once it has. Throws Error(internal) when the file cannot be written,
