@@ -14,7 +14,17 @@ namespace telerobot::server {
 
 namespace {
 using Clock = std::chrono::steady_clock;
+
+// The jobs left behind by stop(), kept for the rest of the process and never destroyed: what
+// they hold (a session, its socket) may belong to an io_context that is gone. Kept here
+// rather than dropped, so that they stay reachable (a leak checker sees them as kept).
+void keep_for_good(DiskPool::Job job) {
+  static std::mutex mutex;
+  static auto* kept = new std::vector<DiskPool::Job>;
+  std::lock_guard lock(mutex);
+  kept->push_back(std::move(job));
 }
+}  // namespace
 
 struct DiskPool::State {
   struct Queued {
@@ -64,9 +74,7 @@ struct DiskPool::State {
       lock.lock();
       s.running.erase(std::find(s.running.begin(), s.running.end(), q.since));
       if (s.stopped) {
-        // Left behind by stop(): what the job holds (a session, its socket) may belong to an
-        // io_context that is gone, so it is never destroyed; the process is ending.
-        (void)new Job(std::move(q.job));
+        keep_for_good(std::move(q.job));  // left behind by stop(); the process is ending
         break;
       }
       lock.unlock();
@@ -113,19 +121,20 @@ bool DiskPool::submit(Job job, bool continuation) {
   return true;
 }
 
-void DiskPool::stop(std::chrono::milliseconds wait) {
+std::size_t DiskPool::stop(std::chrono::milliseconds wait) {
   State& s = *state_;
   {
     std::lock_guard lock(s.deliver_mutex);
     s.delivering_stopped = true;
   }
   std::unique_lock lock(s.mutex);
-  if (s.stopped) return;  // waited once already
+  if (s.stopped) return static_cast<std::size_t>(s.threads_alive);  // waited once already
   s.stopped = true;
   s.queue.clear();
   s.wake.notify_all();
   if (!s.idle.wait_for(lock, wait, [&] { return s.threads_alive == 0; }))
     spdlog::warn("{} disk reads still wait for the disk: left behind", s.running.size());
+  return static_cast<std::size_t>(s.threads_alive);
 }
 
 DiskPool::Backlog DiskPool::backlog() const {

@@ -34,8 +34,10 @@ class DiskPool {
   // per connection, and refusing it would cut a response already begun).
   bool submit(Job job, bool continuation = false);
   // Drops the queued jobs, lets the running ones end for up to `wait`, then leaves the rest
-  // behind. Idempotent.
-  void stop(std::chrono::milliseconds wait);
+  // behind. Idempotent. Returns how many threads are still running: while any is, the process
+  // must not run its static destructors (a thread whose read returns would touch them), so it
+  // ends with std::_Exit (main.cpp).
+  std::size_t stop(std::chrono::milliseconds wait);
 
   struct Backlog {
     std::size_t jobs = 0;      // queued and running

@@ -272,7 +272,19 @@ int run(const Flags& flags) {
     mqtt->stop();  // the last state and `online: false`
   }
   ioc.drop_pending();
-  disk.stop(std::chrono::milliseconds(0));  // stopped already on a signal; no delivery after this
+  // Stopped already on a signal; no delivery after this.
+  const std::size_t held = disk.stop(std::chrono::milliseconds(0));
+  if (held > 0) {
+    // Threads a hung disk still holds would wake into destructors that have run (the logger's,
+    // the sessions' io_context): the process ends here without them. Records are finished and
+    // closed already (controller.shutdown()); the kernel ends the process once the disk
+    // answers those reads.
+    spdlog::info("{} disk reads are still held by the disk: the process ends without its destructors", held);
+    spdlog::info("stopped");
+    spdlog::shutdown();
+    std::fflush(nullptr);
+    std::_Exit(0);
+  }
   spdlog::info("stopped");
   return 0;
 }

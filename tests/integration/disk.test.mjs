@@ -145,6 +145,7 @@ test('a disk that hangs while a record and a console file are read holds up no I
     console.log(`SIGTERM with 2 reads waiting for a hung disk: stopped in ${stopMs} ms`);
     assert.match(s.stderr(), /\] stopped$/m, 'SIGTERM: the server stops');
     assert.match(s.stderr(), /disk reads still wait for the disk: left behind/);
+    assert.match(s.stderr(), /disk reads are still held by the disk: the process ends without its destructors/);
     for (const mount of mounts) mount.release();
     const [code] = await exited;
     assert.equal(code, 0, 'exit 0 once the disk answered');
