@@ -171,7 +171,8 @@ void Api::finish(Call& call, ApiResponse r) noexcept {
   try {
     if (r.content_type.starts_with("application/json") && r.file.empty())
       r.headers.emplace_back("Cache-Control", "no-store");
-    metrics_.count_request(r.status);
+    // A file's status is known once it is opened, on a disk thread: the session counts it.
+    if (r.file.empty()) metrics_.count_request(r.status);
     metrics_.observe_request_duration(
         call.route_class,
         std::chrono::duration<double>(std::chrono::steady_clock::now() - call.started).count());

@@ -260,6 +260,7 @@ void HttpSession::send(ApiResponse&& r, bool keep_alive) {
     file_ = t;
     if (read_file(true)) return;
     file_.reset();
+    ctx_.metrics.count_request(503);
     ApiResponse busy;
     busy.status = 503;
     busy.body = error_json("busy", "the server's disk is busy (" + std::to_string(ctx_.disk.max_queued()) +
@@ -295,6 +296,8 @@ void HttpSession::on_file_read(bool first) {
   FileTransfer& t = *file_;
   const bool close = !t.keep_alive;
   if (first) {
+    // Counted here, not when the route answered: only now is it known whether the file opened.
+    ctx_.metrics.count_request(t.error != 0 ? 404 : t.meta.status);
     if (t.error != 0) {
       ApiResponse missing;
       missing.status = 404;

@@ -88,6 +88,31 @@ test('a finished motion survives a restart: listed with its summary, record comp
   }
 });
 
+test('a record removed from the disk answers 404 record_not_found, and the metrics count it as a 404', async () => {
+  const s = await startServer();
+  try {
+    assert.equal((await api(s, 'POST', '/api/v1/lock', { token: op, body: {} })).status, 200);
+    const m = await api(s, 'POST', '/api/v1/motions', { token: op, body: { mode: 'high', waypoints: PAPER_PATH.slice(0, 2), velocity: 0.1 } });
+    assert.equal(m.status, 201, m.body);
+    await waitMotion(s, m.json.id, (j) => j.status !== 'queued' && j.status !== 'running');
+    fs.rmSync(path.join(s.dataDir, 'records', `${m.json.id}.csv`));
+    const count = (body, status) => Number(body.match(new RegExp(`^telerobot_http_requests_total\\{status="${status}"\\} (\\d+)$`, 'm'))?.[1] ?? 0);
+    const before = (await api(s, 'GET', '/metrics', { token: TOKENS.observer })).body;
+    const rec = await api(s, 'GET', `/api/v1/motions/${m.json.id}/record.csv`, { token: TOKENS.observer });
+    assert.equal(rec.status, 404, rec.body);
+    assert.equal(rec.json.error.code, 'record_not_found');
+    assert.match(rec.json.error.message, /has no record/);
+    const after = (await api(s, 'GET', '/metrics', { token: TOKENS.observer })).body;
+    console.log(`removed record: ${rec.status} ${rec.json.error.code}; metrics 404 ${count(before, 404)} -> ${count(after, 404)}, 200 ${count(before, 200)} -> ${count(after, 200)}`);
+    assert.equal(count(after, 404) - count(before, 404), 1, 'the 404 is counted as a 404');
+    assert.equal(count(after, 200) - count(before, 200), 1, 'only the first metrics read is counted as a 200');
+    // The connection and the server go on: the motion itself is still listed.
+    assert.equal((await api(s, 'GET', `/api/v1/motions/${m.json.id}`, { token: TOKENS.observer })).status, 200);
+  } finally {
+    assert.equal(await s.stop(), 0);
+  }
+});
+
 test('SIGTERM during a motion: the arm comes to rest, the record is finished with status stopped, exit 0', async () => {
   const s1 = await startServer();
   let dir = s1.dir;
