@@ -60,8 +60,19 @@ ApiResponse error_response(int status, const std::string& code, const std::strin
   return r;
 }
 
+ApiResponse error_response(const HttpError& e) noexcept {
+  ApiResponse r = error_response(e.status, e.code, e.message);
+  try {
+    if (!e.allow.empty()) r.headers.emplace_back("Allow", e.allow);
+  } catch (...) {
+  }
+  return r;
+}
+
 void method_not_allowed(const std::string& allow) {
-  throw HttpError{405, "method_not_allowed", "this route accepts " + allow};
+  // HEAD is answered wherever GET is (http_session.cpp).
+  const bool get = (", " + allow + ",").find(", GET,") != std::string::npos;
+  throw HttpError{405, "method_not_allowed", "this route accepts " + allow, get ? allow + ", HEAD" : allow};
 }
 
 Api::Api(const ServerConfig& config, control::ControllerApi& controller, Auth& auth, OperatorLock& lock,
@@ -202,7 +213,7 @@ void Api::handle(const ApiRequest& request, Reply reply,
     if (auto r = route(call, path, match)) finish(*call, std::move(*r));
     return;
   } catch (const HttpError& e) {
-    if (call) return finish(*call, error_response(e.status, e.code, e.message));
+    if (call) return finish(*call, error_response(e));
   } catch (const Error& e) {
     if (call) return finish(*call, error_response(http_status(e.kind()), e.code(), e.what()));
   } catch (const std::exception& e) {
@@ -226,7 +237,7 @@ ApiResponse Api::answer_of(const std::function<ApiResponse()>& job, const char* 
     try {
       return job();
     } catch (const HttpError& e) {
-      return error_response(e.status, e.code, e.message);
+      return error_response(e);
     } catch (const Error& e) {
       return error_response(http_status(e.kind()), e.code(), e.what());
     } catch (const std::exception& e) {
@@ -386,7 +397,7 @@ std::variant<Principal, ApiResponse> Api::authorize_stream(const ApiRequest& req
     metrics_.count_request(101);
     return who;
   } catch (const HttpError& e) {
-    r = error_response(e.status, e.code, e.message);
+    r = error_response(e);
   } catch (const Error& e) {
     r = error_response(http_status(e.kind()), e.code(), e.what());
   } catch (...) {

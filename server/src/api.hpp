@@ -173,9 +173,11 @@ struct HttpError {
   int status;
   std::string code;
   std::string message;
+  std::string allow = {};  // a 405's Allow header
 };
 
 ApiResponse json_response(int status, const nlohmann::json& body);
 ApiResponse error_response(int status, const std::string& code, const std::string& message) noexcept;
+ApiResponse error_response(const HttpError& e) noexcept;
 
 }  // namespace telerobot::server

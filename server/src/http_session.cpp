@@ -91,6 +91,7 @@ void HttpSession::do_read() {
 }
 
 void HttpSession::on_read(beast::error_code ec, std::size_t) {
+  head_ = false;
   if (ec == http::error::end_of_stream) return do_close();
   if (ec == http::error::body_limit)
     return send_error_and_close(
@@ -102,6 +103,8 @@ void HttpSession::on_read(beast::error_code ec, std::size_t) {
   if (ec && ec.category() == beast::error_code(http::error::bad_target).category())
     return send_error_and_close(400, "bad_request", "the request is not valid HTTP/1.1");
   if (ec) return fail(ec, "read");
+  // HEAD is answered wherever GET is, with GET's status and headers and no body (RFC 9110 9.3.2).
+  head_ = parser_->get().method() == http::verb::head;
   try {
     dispatch_request();
   } catch (const std::exception& e) {
@@ -125,9 +128,11 @@ void HttpSession::handle_request() {
     return send(std::move(r), false);
   }
   const bool keep_alive = req.keep_alive();
+  ApiRequest api_request = to_api_request(req, slot_->address());
+  if (head_) api_request.method = "GET";  // routed as a GET; send() leaves the body out
   // The reply may come from another thread (the planner, the controller): back to our strand.
   ctx_.api.handle(
-      to_api_request(req, slot_->address()),
+      std::move(api_request),
       [self = shared_from_this(), keep_alive](ApiResponse r) {
         auto shared = std::make_shared<ApiResponse>(std::move(r));
         net::post(self->stream_.get_executor(),
@@ -274,6 +279,7 @@ void HttpSession::send(ApiResponse&& r, bool keep_alive) {
   res->body() = std::move(r.body);
   res->keep_alive(keep_alive);
   res->prepare_payload();
+  if (head_) res->body().clear();  // the length GET's body would have, and no body
   write(std::move(res), close);
 }
 
@@ -307,6 +313,15 @@ void HttpSession::on_file_read(bool first) {
       const bool keep_alive = t.keep_alive;
       file_.reset();
       return send(std::move(missing), keep_alive);
+    }
+    if (head_) {
+      auto res = std::make_shared<http::response<http::empty_body>>(static_cast<http::status>(t.meta.status),
+                                                                    t.version);
+      common_headers(*res, t.meta);
+      res->content_length(t.size);
+      res->keep_alive(t.keep_alive);
+      file_.reset();
+      return write(std::move(res), close);
     }
     t.res = http::response<http::buffer_body>(static_cast<http::status>(t.meta.status), t.version);
     common_headers(t.res, t.meta);

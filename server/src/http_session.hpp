@@ -54,6 +54,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   std::shared_ptr<void> response_;  // keeps the message alive during the write
   struct FileTransfer;
   std::shared_ptr<FileTransfer> file_;  // the file being sent
+  bool head_ = false;                   // the request being answered is a HEAD: headers only
   bool drain_ = false;                  // read and discard what the peer still sends before closing
   std::size_t drained_ = 0;
   std::array<char, 16 * 1024> scratch_{};

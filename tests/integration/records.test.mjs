@@ -88,13 +88,20 @@ test('a finished motion survives a restart: listed with its summary, record comp
   }
 });
 
-test('a record removed from the disk answers 404 record_not_found, and the metrics count it as a 404', async () => {
+test('HEAD of a record gives its length; a record removed from the disk answers 404 record_not_found, counted as a 404', async () => {
   const s = await startServer();
   try {
     assert.equal((await api(s, 'POST', '/api/v1/lock', { token: op, body: {} })).status, 200);
     const m = await api(s, 'POST', '/api/v1/motions', { token: op, body: { mode: 'high', waypoints: PAPER_PATH.slice(0, 2), velocity: 0.1 } });
     assert.equal(m.status, 201, m.body);
     await waitMotion(s, m.json.id, (j) => j.status !== 'queued' && j.status !== 'running');
+    // HEAD first: the length GET's record has, and no body.
+    const whole = await api(s, 'GET', `/api/v1/motions/${m.json.id}/record.csv`, { token: TOKENS.observer });
+    const head = await api(s, 'HEAD', `/api/v1/motions/${m.json.id}/record.csv`, { token: TOKENS.observer });
+    assert.equal(head.status, 200);
+    assert.equal(head.body, '');
+    assert.equal(Number(head.headers['content-length']), Buffer.byteLength(whole.body), 'HEAD: the record\'s length');
+    assert.equal(head.headers['x-record-complete'], 'true');
     fs.rmSync(path.join(s.dataDir, 'records', `${m.json.id}.csv`));
     const count = (body, status) => Number(body.match(new RegExp(`^telerobot_http_requests_total\\{status="${status}"\\} (\\d+)$`, 'm'))?.[1] ?? 0);
     const before = (await api(s, 'GET', '/metrics', { token: TOKENS.observer })).body;

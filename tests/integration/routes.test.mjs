@@ -4,7 +4,7 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFile } from 'node:child_process';
 import { promisify } from 'node:util';
-import { startServer, api, TOKENS, PAPER_PATH, sleep } from './lib/server.mjs';
+import { startServer, api, rawTls, TOKENS, PAPER_PATH, sleep } from './lib/server.mjs';
 import { expectSchema, openapi, schemaNames } from './lib/schemas.mjs';
 
 const run = promisify(execFile);
@@ -154,6 +154,7 @@ test('unknown routes 404, wrong methods 405, both as JSON errors', async () => {
   const w = await api(s, 'PUT', '/api/v1/state', { token: TOKENS.operator });
   assert.equal(w.status, 405);
   expectSchema('error', w.json);
+  assert.equal(w.headers.allow, 'GET, HEAD', 'a 405 says which methods the route takes');
 });
 
 test('metrics are Prometheus text with loop, connection and stream figures', async () => {
@@ -201,6 +202,32 @@ test('static console files: index, vendor packages only, no traversal, content t
     const r = await api(s, 'GET', p);
     assert.equal(r.status, 404, p);
   }
+});
+
+test('HEAD is answered wherever GET is: the same status and headers, no body, and the connection goes on', async () => {
+  for (const [p, token] of [['/', undefined], ['/vendor/uplot/package.json', undefined], ['/api/v1/health', undefined],
+    ['/api/v1/state', TOKENS.observer], ['/api/v1/state', undefined], ['/api/v1/nope', TOKENS.observer], ['/nope.html', undefined]]) {
+    const get = await api(s, 'GET', p, { token });
+    const head = await api(s, 'HEAD', p, { token });
+    assert.equal(head.status, get.status, `HEAD ${p}`);
+    assert.equal(head.body, '', `HEAD ${p}: no body`);
+    assert.equal(head.headers['content-type'], get.headers['content-type'], `HEAD ${p}`);
+    assert.equal(head.headers['content-security-policy'], get.headers['content-security-policy'], `HEAD ${p}`);
+    // The length GET's body has (a state changes between the two requests; its length may too).
+    if (!p.startsWith('/api/v1/state') || !token) assert.equal(Number(head.headers['content-length']), Buffer.byteLength(get.body), `HEAD ${p}: Content-Length`);
+  }
+  // On one connection: the next response follows the HEAD's headers at once (no body between).
+  const index = await api(s, 'GET', '/');
+  const raw = (await rawTls(s, 'HEAD / HTTP/1.1\r\nHost: localhost\r\n\r\nGET /api/v1/health HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n', { timeoutMs: 5000 })).toString('latin1');
+  const end = raw.indexOf('\r\n\r\n');
+  assert.match(raw, /^HTTP\/1\.1 200 /);
+  assert.equal(Number(raw.slice(0, end).match(/^content-length: *(\d+)/im)?.[1]), Buffer.byteLength(index.body));
+  assert.match(raw.slice(end + 4), /^HTTP\/1\.1 200 [^]*"status":"ok"/, 'the next response comes right after the headers');
+  // A route without GET: 405, as for any other method it does not take.
+  const post = await api(s, 'HEAD', '/api/v1/estop', { token: TOKENS.operator });
+  assert.equal(post.status, 405);
+  assert.equal(post.headers.allow, 'POST');
+  assert.equal(post.body, '');
 });
 
 test('login sets a Secure HttpOnly SameSite=Strict cookie; bad logins are refused', async () => {
