@@ -5,6 +5,7 @@ include(GoogleTest)
 file(GLOB TELEROBOT_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
 list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_supervision\\.cpp$")  # built below
 list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_disk_pool\\.cpp$")  # built below
+list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_stream_hub\\.cpp$")  # built below
 if(TELEROBOT_SANITIZE)
   # It replaces malloc to count the loop's allocations, which the sanitizers' own allocator forbids.
   list(FILTER TELEROBOT_UNIT_TESTS EXCLUDE REGEX "/test_loop_no_allocation\\.cpp$")
@@ -43,6 +44,14 @@ if(TELEROBOT_BUILD_SERVER)
   target_link_libraries(test_disk_pool PRIVATE spdlog::spdlog GTest::gtest GTest::gtest_main Threads::Threads)
   set_target_properties(test_disk_pool PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   gtest_discover_tests(test_disk_pool DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+
+  # The stream hub, against the server library (its Asio and the wire code).
+  add_executable(test_stream_hub unit/test_stream_hub.cpp)
+  telerobot_warnings(test_stream_hub)
+  target_include_directories(test_stream_hub PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+  target_link_libraries(test_stream_hub PRIVATE telerobot::server GTest::gtest GTest::gtest_main Threads::Threads)
+  set_target_properties(test_stream_hub PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(test_stream_hub DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endif()
 
 # telerobotctl's link line, as a reader should find it: no MuJoCo, no real-time core, no

@@ -2,13 +2,14 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <semaphore.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <ctime>
 #include <mutex>
-#include <semaphore>
 #include <thread>
 
 #include "telerobot/control/local_loop.hpp"
@@ -25,6 +26,31 @@ int64_t monotonic_ns() noexcept {
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
+
+// The pump's wake-up: a POSIX semaphore rather than std::counting_semaphore, whose timed wait
+// in libstdc++ 12 spins on sched_yield before it sleeps (about 8 system calls a round, 500
+// rounds a second, a microsecond each on this VM). sem_post takes no lock.
+class Wake {
+ public:
+  Wake() noexcept { sem_init(&sem_, 0, 0); }
+  ~Wake() { sem_destroy(&sem_); }
+  Wake(const Wake&) = delete;
+  Wake& operator=(const Wake&) = delete;
+  void release() noexcept { sem_post(&sem_); }
+  // Until released or `timeout` has passed.
+  void wait_for(std::chrono::nanoseconds timeout) noexcept {
+    timespec deadline{};
+    clock_gettime(CLOCK_MONOTONIC, &deadline);
+    const int64_t ns = deadline.tv_nsec + timeout.count();
+    deadline.tv_sec += static_cast<time_t>(ns / 1'000'000'000);
+    deadline.tv_nsec = static_cast<long>(ns % 1'000'000'000);
+    while (sem_clockwait(&sem_, CLOCK_MONOTONIC, &deadline) != 0 && errno == EINTR) {
+    }
+  }
+
+ private:
+  sem_t sem_{};
+};
 }  // namespace
 
 struct Controller::Impl {
@@ -77,7 +103,7 @@ struct Controller::Impl {
       rounds.fetch_add(1, std::memory_order_relaxed);
       // A round every 2 ms, or at once when an increment came in. An increment that comes
       // between the wake-up and the reset below is seen by the round that follows.
-      wake.try_acquire_for(std::chrono::milliseconds(2));
+      wake.wait_for(std::chrono::milliseconds(2));
       woken.store(false, std::memory_order_release);
     }
   }
@@ -94,7 +120,7 @@ struct Controller::Impl {
   mutable PiMutex mutex;
   // The pump's wake-up, without a mutex: an I/O thread that held one and was preempted would
   // keep the SCHED_FIFO feeder waiting (a std::mutex has no priority inheritance).
-  std::counting_semaphore<> wake{0};
+  Wake wake;
   std::atomic<bool> woken{false};  // a release is pending
   std::thread pump;
   std::atomic<bool> quit{false};

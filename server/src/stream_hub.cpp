@@ -28,6 +28,8 @@ double StreamHub::join(const std::shared_ptr<StreamClient>& client, double rate_
   const unsigned d = divisor_for(rate_hz);
   std::lock_guard lock(mutex_);
   members_.push_back(Member{client, client.get(), d, std::move(session)});
+  member_count_.store(members_.size());
+  changed();
   return control_rate_hz_ / d;
 }
 
@@ -48,12 +50,19 @@ double StreamHub::set_rate(const StreamClient* client, double rate_hz) {
   std::lock_guard lock(mutex_);
   for (auto& m : members_)
     if (m.key == client) m.divisor = d;
+  changed();
   return control_rate_hz_ / d;
 }
 
 void StreamHub::leave(const StreamClient* client) {
   std::lock_guard lock(mutex_);
   std::erase_if(members_, [&](const Member& m) { return m.key == client; });
+  member_count_.store(members_.size());
+}
+
+void StreamHub::changed() {
+  changed_.store(true);
+  due_cycle_.store(0);
 }
 
 std::size_t StreamHub::size() const {
@@ -64,7 +73,15 @@ std::size_t StreamHub::size() const {
 void StreamHub::on_samples(std::span<const control::TelemetrySample> samples) {
   if (samples.empty()) return;
   metrics_.telemetry_samples_in += samples.size();
-  auto batch = std::make_shared<std::vector<control::TelemetrySample>>(samples.begin(), samples.end());
+  if (member_count_.load() == 0) {
+    gathered_.clear();  // nobody to send them to
+    return;
+  }
+  gathered_.insert(gathered_.end(), samples.begin(), samples.end());
+  if (gathered_.back().cycle < due_cycle_.load() && gathered_.size() < kMaxGathered) return;
+  auto batch = std::make_shared<std::vector<control::TelemetrySample>>(std::move(gathered_));
+  gathered_.clear();
+  gathered_.reserve(64);
   boost::asio::post(strand_, [this, batch] { process(*batch); });
 }
 
@@ -72,6 +89,7 @@ void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
   // The rate classes in use; the clients themselves are looked up only when a class flushes
   // (once per flush interval, not once per batch from the controller).
   std::vector<unsigned> divisors;
+  changed_.store(false);
   {
     std::lock_guard lock(mutex_);
     for (const auto& m : members_)
@@ -82,12 +100,12 @@ void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
     return std::find(divisors.begin(), divisors.end(), kv.first) == divisors.end();
   });
   if (divisors.empty()) return;
-
   const auto flush_cycles_base =
       std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(flush_interval_s_ * control_rate_hz_)));
   // Each sample serialized at most once, into one buffer: sample i is text_[spans_[i]].
   text_.clear();
   spans_.assign(batch.size(), {0, 0});
+  uint64_t due = UINT64_MAX;
   for (const unsigned d : divisors) {
     RateClass& rc = classes_[d];
     // A message per flush window; the window is a whole number of the class's samples.
@@ -110,7 +128,12 @@ void StreamHub::process(const std::vector<control::TelemetrySample>& batch) {
     }
     // Send as soon as the window's last cycle is in rather than waiting for the next batch.
     if (rc.has_pending && (batch.back().cycle + 1) / flush_cycles != rc.window) flush(d, rc);
+    // The last cycle of the window the next sample falls in.
+    const uint64_t next = batch.back().cycle + 1;
+    due = std::min(due, (next / flush_cycles + 1) * flush_cycles - 1);
   }
+  due_cycle_.store(due);
+  if (changed_.load()) due_cycle_.store(0);  // a join or rate change since the snapshot above
 }
 
 void StreamHub::flush(unsigned divisor, RateClass& rc) {

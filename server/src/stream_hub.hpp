@@ -2,6 +2,7 @@
 // The shared state of the telemetry stream: who is connected, at what rate, and the fan-out
 // of controller telemetry and events. Telemetry is serialized once per batch and rate class;
 // each client's own session adds its seq and decides what to drop (see websocket_session).
+#include <atomic>
 #include <boost/asio/any_io_executor.hpp>
 #include <boost/asio/strand.hpp>
 #include <functional>
@@ -61,8 +62,13 @@ class StreamHub {
   void close_session(const std::string& session);
   std::size_t size() const;
 
-  // The controller's telemetry sink: copies and posts, never blocks on the network.
+  // The controller's telemetry sink: copies and posts, never blocks on the network. Samples
+  // are gathered on the caller's side and posted to the hub's strand only when a rate class
+  // has a message to send (its flush window's last cycle is in) or 256 have gathered, not at
+  // every pump round: a post wakes an I/O thread. With no member they are dropped. One
+  // caller at a time (the controller's pump).
   void on_samples(std::span<const control::TelemetrySample> samples);
+  static constexpr std::size_t kMaxGathered = 256;
   // Sends one message to every client.
   void broadcast(std::string message);
   // Closes every stream (shutdown).
@@ -85,6 +91,14 @@ class StreamHub {
   unsigned divisor_for(double rate_hz) const;
   void process(const std::vector<control::TelemetrySample>& batch);
   void flush(unsigned divisor, RateClass& rc);
+
+  // The first cycle at which a class's flush window ends (process() sets it; a join or a rate
+  // change sets 0 and changed_, so the next samples are posted at once).
+  void changed();
+  std::atomic<uint64_t> due_cycle_{0};
+  std::atomic<bool> changed_{false};
+  std::atomic<std::size_t> member_count_{0};
+  std::vector<control::TelemetrySample> gathered_;  // on_samples's side only
 
   boost::asio::strand<boost::asio::any_io_executor> strand_;
   double control_rate_hz_;
