@@ -43,10 +43,12 @@ wait_for_line() {  # FILE PATTERN PID
 token=bench-observer-token-0123456789
 # TELEROBOT_BENCH_IO_THREADS sets server.io_threads (default: the shipped config's).
 io_threads=${TELEROBOT_BENCH_IO_THREADS:+, \"io_threads\": $TELEROBOT_BENCH_IO_THREADS}
+# TELEROBOT_BENCH_BATCHED_SENDS=false sets stream.batched_sends (default: the shipped config's).
+batched=${TELEROBOT_BENCH_BATCHED_SENDS:+, \"batched_sends\": $TELEROBOT_BENCH_BATCHED_SENDS}
 cat > "$tmp/telerobot.json" <<JSON
 {"paths": {"robot_config": "$(pwd)/config/robot.json", "web_root": "$(pwd)/web"},
  "limits": {"max_connections_per_address": $((n + 64)), "max_connections": $((n + 64))},
- "stream": {"flush_interval_s": 0.01},
+ "stream": {"flush_interval_s": 0.01$batched},
  "server": {"log_level": "warn"$io_threads},
  "realtime": {"priority": $rt_priority}}
 JSON

@@ -4,6 +4,7 @@ find_package(spdlog REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify, for supervision.cpp
 pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)  # the MQTT publisher (issue 10)
+pkg_check_modules(URING REQUIRED IMPORTED_TARGET liburing)  # batched telemetry sends (send_batch.cpp)
 
 # Beast and Asio are compiled once (net_impl.cpp) instead of in every TU that includes them.
 set(TELEROBOT_NET_DEFINES BOOST_ASIO_SEPARATE_COMPILATION BOOST_BEAST_SEPARATE_COMPILATION
@@ -43,6 +44,7 @@ add_library(telerobot_server STATIC
   src/http_request.cpp
   src/http_session.cpp
   src/cipher_sink.cpp
+  src/send_batch.cpp
   src/websocket_session.cpp)
 add_library(telerobot::server ALIAS telerobot_server)
 telerobot_warnings(telerobot_server)
@@ -50,7 +52,7 @@ target_include_directories(telerobot_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/s
 target_compile_definitions(telerobot_server PUBLIC ${TELEROBOT_NET_DEFINES})
 target_link_libraries(telerobot_server
   PUBLIC telerobot::control telerobot::wire Boost::headers OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog Threads::Threads)
-target_link_libraries(telerobot_server PRIVATE PkgConfig::SYSTEMD PkgConfig::MOSQUITTO)
+target_link_libraries(telerobot_server PRIVATE PkgConfig::SYSTEMD PkgConfig::MOSQUITTO PkgConfig::URING)
 
 add_executable(telerobotd src/main.cpp)
 telerobot_warnings(telerobotd)

@@ -1,11 +1,16 @@
 #include "cipher_sink.hpp"
 
+#include <fcntl.h>
 #include <openssl/bio.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <boost/asio/error.hpp>
+#include <boost/asio/post.hpp>
 #include <cerrno>
 #include <climits>
+
+#include "send_batch.hpp"
 
 namespace telerobot::server {
 
@@ -16,6 +21,7 @@ CipherSink::CipherSink(boost::asio::ip::tcp::socket& socket, std::size_t max_pen
 CipherSink::~CipherSink() {
   // The SSL (and so the BIO) may outlive the sink by a few members: it must not write here.
   if (bio_ != nullptr) BIO_set_data(bio_, nullptr);
+  if (batch_fd_ >= 0) ::close(batch_fd_);  // the batch holds the owner while it sends: nothing is in it
 }
 
 BIO_METHOD* CipherSink::method() {
@@ -72,9 +78,88 @@ void CipherSink::attach(SSL* ssl, std::weak_ptr<void> owner) {
   SSL_set0_wbio(ssl, bio);  // the SSL owns it now; the pair stays its read BIO
 }
 
+bool CipherSink::use_batch(SendBatch* batch) {
+  if (batch == nullptr || !batch->enabled() || bio_ == nullptr || batch_ != nullptr) return false;
+  boost::system::error_code ec;
+  const auto protocol = socket_.local_endpoint(ec).protocol();
+  if (ec) return false;
+  // Asio leaves an accepted socket in epoll until close() removes it, which a duplicate would
+  // prevent: released and assigned again, it is a "possible duplicate" that Asio removes from
+  // epoll itself when it closes it. Nothing is pending on it yet (the upgrade's answer is sent).
+  const int fd = socket_.release(ec);
+  if (ec) return false;
+  socket_.assign(protocol, fd, ec);
+  if (ec) {
+    ::close(fd);  // the session's next operation fails and it ends
+    failed_ = true;
+    return false;
+  }
+  batch_fd_ = ::fcntl(fd, F_DUPFD_CLOEXEC, 0);
+  if (batch_fd_ < 0) return false;
+  batch_ = batch;
+  return true;
+}
+
+void CipherSink::batch_sent(int result, const std::string& bytes) {
+  // On the batch's thread: only batch_state_ and posts to the strand.
+  if (result >= 0 && static_cast<std::size_t>(result) == bytes.size()) {
+    int expected = 1;
+    if (batch_state_.compare_exchange_strong(expected, 0, std::memory_order_acq_rel)) return;
+    return post_to_strand({}, 0);  // records wait behind it: the strand sends them
+  }
+  if (result == -EAGAIN || result == -EWOULDBLOCK || result == -EINTR) result = 0;
+  if (result < 0) return post_to_strand({}, -result);
+  post_to_strand(bytes.substr(static_cast<std::size_t>(result)), 0);  // the socket is full
+}
+
+void CipherSink::post_to_strand(std::string rest, int error) {
+  auto keep = owner_.lock();  // alive: the batch holds it until this returns
+  if (!keep) return;
+  boost::asio::post(socket_.get_executor(), [this, keep = std::move(keep), rest = std::move(rest),
+                                             error]() mutable { after_batch(std::move(rest), error); });
+}
+
+void CipherSink::after_batch(std::string rest, int error) {
+  // What the socket did not take goes before what was kept behind it.
+  if (!rest.empty()) {
+    pending_.erase(0, sent_);
+    pending_.insert(0, rest);
+    sent_ = 0;
+  }
+  batch_state_.store(0, std::memory_order_release);
+  if (error != 0) failed_ = true;
+  if (failed_) {
+    if (on_sent_) on_sent_(true);
+    return;
+  }
+  if (!rest.empty()) return wait_writable();
+  on_writable({});  // sends what was kept, or waits for the socket, then says so
+}
+
 int CipherSink::write(const char* data, std::size_t length) {
   if (failed_) return -1;
   if (length > static_cast<std::size_t>(INT_MAX)) return -1;
+  if (batch_state_.load(std::memory_order_acquire) != 0) {
+    // A record is in the batch: this one waits behind it.
+    if (pending() + length > max_pending_) {
+      failed_ = true;
+      return -1;
+    }
+    pending_.append(data, length);
+    int expected = 1;
+    if (!batch_state_.compare_exchange_strong(expected, 2, std::memory_order_acq_rel) && expected == 0)
+      post_to_strand({}, 0);  // the batch was done meanwhile and leaves what is kept to us
+    return static_cast<int>(length);
+  }
+  if (batch_next_ && batch_ != nullptr && pending() == 0 && batch_->enabled()) {
+    if (auto keep = owner_.lock()) {
+      pending_.clear();
+      sent_ = 0;
+      batch_state_.store(1, std::memory_order_release);
+      batch_->add(batch_fd_, data, length, this, std::move(keep));
+      return static_cast<int>(length);
+    }
+  }
   std::size_t sent = 0;
   if (pending() == 0) {
     pending_.clear();

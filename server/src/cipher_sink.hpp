@@ -11,10 +11,17 @@
 // Every record, Beast's own (pongs, close frames) included, goes through the sink in the
 // order OpenSSL made it, so the records' sequence numbers stay in order on the wire.
 //
+// Telemetry records may go through a SendBatch instead (use_batch, batch_next): many streams'
+// sends in one system call. The sink is then "in the batch" until the batch calls batch_sent
+// from the submitting thread; records written meanwhile are kept behind it, in order, and sent
+// on the strand once it is done. That handover is the only state shared with another thread
+// (batch_state_, atomic).
+//
 // Reads are untouched: the SSL still reads from Asio's BIO pair. Used on the session's strand
 // only, like the SSL object it writes for.
 #include <openssl/ssl.h>
 
+#include <atomic>
 #include <boost/asio/ip/tcp.hpp>
 #include <cstddef>
 #include <functional>
@@ -22,6 +29,8 @@
 #include <string>
 
 namespace telerobot::server {
+
+class SendBatch;
 
 class CipherSink {
  public:
@@ -42,6 +51,16 @@ class CipherSink {
   // Sending failed, or more than max_pending_bytes would have been kept: every later write fails.
   bool failed() const { return failed_; }
 
+  // Sends records written with batch_next(true) through `batch` (after attach). The socket
+  // is re-registered with Asio as a possible duplicate, so that closing it removes it from
+  // epoll, and the batch gets a duplicate descriptor of its own. False: not used (disabled,
+  // or the descriptor could not be duplicated); the sink sends as before.
+  bool use_batch(SendBatch* batch);
+  // Whether the records written next (one SSL_write) may go through the batch.
+  void batch_next(bool yes) { batch_next_ = yes; }
+  // From the batch, on its thread: `result` is what send() gave for `bytes` (bytes sent or -errno).
+  void batch_sent(int result, const std::string& bytes);
+
  private:
   static int bio_write(BIO* bio, const char* data, int length);
   static long bio_ctrl(BIO* bio, int cmd, long num, void* ptr);
@@ -51,6 +70,8 @@ class CipherSink {
   int write(const char* data, std::size_t length);
   void wait_writable();
   void on_writable(boost::system::error_code ec);
+  void post_to_strand(std::string rest, int error);
+  void after_batch(std::string rest, int error);
 
   boost::asio::ip::tcp::socket& socket_;
   const std::size_t max_pending_;
@@ -61,6 +82,11 @@ class CipherSink {
   std::size_t sent_ = 0;  // of pending_
   bool waiting_ = false;
   bool failed_ = false;
+  SendBatch* batch_ = nullptr;
+  int batch_fd_ = -1;  // the batch's duplicate of the socket's descriptor
+  bool batch_next_ = false;
+  // 0: nothing in the batch; 1: a record is; 2: and records wait behind it in pending_.
+  std::atomic<int> batch_state_{0};
 };
 
 }  // namespace telerobot::server

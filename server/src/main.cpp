@@ -18,6 +18,7 @@
 #include "local_ca.hpp"
 #include "metrics.hpp"
 #include "mqtt_publisher.hpp"
+#include "send_batch.hpp"
 #include "server_context.hpp"
 #include "stream_hub.hpp"
 #include "supervision.hpp"
@@ -110,8 +111,15 @@ int run(const Flags& flags) {
 
   IoContext ioc(config.io_threads);
   Metrics metrics;
+  // Declared after ioc: the sessions it may still hold are dropped before it goes (below).
+  SendBatch sends(ioc.get_executor(), config.stream.batched_sends, metrics);
+  if (sends.enabled())
+    spdlog::info("telemetry sends: through io_uring, up to 256 in one system call");
+  else
+    spdlog::info("telemetry sends: one system call each ({})", sends.unavailable_reason());
   StreamHub hub(ioc.get_executor(), control_rate_hz, config.stream.flush_interval_s, metrics,
                 config.stream.min_rate_hz);
+  hub.set_send_batch(&sends);
   Auth auth(config.resolve(config.token_file), config.session_ttl_s, config.limits.login_failures_per_minute,
             config.max_sessions);
   OperatorLock lock(config.default_lease_s, config.max_lease_s);
@@ -148,13 +156,15 @@ int run(const Flags& flags) {
   // those, never an I/O thread (disk_pool.hpp).
   DiskPool disk(2, 64);
   Api api(config, controller, auth, lock, metrics, hub, watchdog, plan_worker, disk);
-  const std::size_t fds = raise_file_limit(config.limits.max_connections + 128);
+  // A stream whose sends are batched holds a second descriptor (send_batch.hpp); without one
+  // it sends unbatched.
+  const std::size_t fds = raise_file_limit(2 * config.limits.max_connections + 128);
   if (fds < config.limits.max_connections + 64)
     spdlog::warn(
         "open-file limit {} is below limits.max_connections {} (+64): accept backs off when it runs out", fds,
         config.limits.max_connections);
   ConnectionRegistry connections(config.limits.max_connections_per_address, config.limits.max_connections);
-  ServerContext ctx{config, api, metrics, hub, watchdog, tls, connections, disk};
+  ServerContext ctx{config, api, metrics, hub, watchdog, tls, connections, disk, &sends};
 
   const auto endpoint = net::ip::tcp::endpoint(net::ip::make_address(config.bind), config.port);
   auto listener = std::make_shared<Listener>(ioc, endpoint, ctx);
@@ -272,6 +282,7 @@ int run(const Flags& flags) {
     mqtt->stop();  // the last state and `online: false`
   }
   ioc.drop_pending();
+  sends.drop();
   // Stopped already on a signal; no delivery after this.
   const std::size_t held = disk.stop(std::chrono::milliseconds(0));
   if (held > 0) {

@@ -132,6 +132,12 @@ std::string Metrics::render(const control::LoopMetrics& loop) const {
   family(o, "telerobot_stream_messages_dropped_total", "counter",
          "Telemetry messages dropped for slow clients.");
   o << "telerobot_stream_messages_dropped_total " << ws_messages_dropped.load() << '\n';
+  family(o, "telerobot_stream_send_batches_total", "counter",
+         "System calls (io_uring_enter) that carried batched telemetry sends (stream.batched_sends).");
+  o << "telerobot_stream_send_batches_total " << ws_send_batches.load() << '\n';
+  family(o, "telerobot_stream_batched_sends_total", "counter",
+         "Telemetry sends (TLS records) that went in those system calls.");
+  o << "telerobot_stream_batched_sends_total " << ws_batched_sends.load() << '\n';
   family(o, "telerobot_stream_bytes_sent_total", "counter", "WebSocket payload bytes written.");
   o << "telerobot_stream_bytes_sent_total " << ws_bytes_sent.load() << '\n';
   family(o, "telerobot_stream_messages_received_total", "counter", "WebSocket messages received.");

@@ -26,6 +26,9 @@ class Metrics {
   std::atomic<uint64_t> ws_bytes_sent{0};
   std::atomic<uint64_t> ws_messages_received{0};
   std::atomic<uint64_t> ws_messages_too_large{0};
+  // Batched telemetry sends (send_batch.hpp): io_uring_enter calls, and the sends they carried.
+  std::atomic<uint64_t> ws_send_batches{0};
+  std::atomic<uint64_t> ws_batched_sends{0};
   std::atomic<uint64_t> telemetry_samples_in{0};
   std::atomic<uint64_t> watchdog_trips{0};
   // The disk's reads (disk_pool.hpp): queued and running, and the oldest one's wait, seconds.

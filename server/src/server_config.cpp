@@ -127,6 +127,7 @@ ServerConfig ServerConfig::load(const std::filesystem::path& file) {
   read(st, "flush_interval_s", c.stream.flush_interval_s, file, "stream.");
   read(st, "send_buffer_limit_bytes", c.stream.send_buffer_limit_bytes, file, "stream.");
   read(st, "socket_send_buffer_bytes", c.stream.socket_send_buffer_bytes, file, "stream.");
+  read(st, "batched_sends", c.stream.batched_sends, file, "stream.");
   if (!(c.stream.default_rate_hz > 0)) bad(file, "stream.default_rate_hz", "must be > 0");
 
   const json& mo = section(doc, "motion", file);

@@ -36,6 +36,7 @@ struct StreamConfig {
   double flush_interval_s = 0.02;  // a telemetry message at most this often per client
   std::size_t send_buffer_limit_bytes = 256 * 1024;
   int socket_send_buffer_bytes = 64 * 1024;  // 0 keeps the kernel's autotuning
+  bool batched_sends = true;  // telemetry sends through io_uring, many in one system call (send_batch.hpp)
 };
 
 // Publishing to an MQTT broker (API.md "MQTT"); off while `url` is empty.

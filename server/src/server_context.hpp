@@ -11,6 +11,7 @@ namespace telerobot::server {
 
 class Api;
 class DiskPool;
+class SendBatch;
 class Metrics;
 class StreamHub;
 class LiveWatchdog;
@@ -23,7 +24,8 @@ struct ServerContext {
   LiveWatchdog& watchdog;
   boost::asio::ssl::context& tls;
   ConnectionRegistry& connections;
-  DiskPool& disk;  // reads the files that requests are answered with
+  DiskPool& disk;              // reads the files that requests are answered with
+  SendBatch* sends = nullptr;  // streams' telemetry sends, many in one system call; null: one each
   std::atomic<uint64_t> next_stream_id{1};
   std::atomic<bool> shutting_down{false};
 };

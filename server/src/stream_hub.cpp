@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "metrics.hpp"
+#include "send_batch.hpp"
 #include "telerobot/wire/json_io.hpp"
 
 namespace telerobot::server {
@@ -153,8 +154,10 @@ void StreamHub::flush(unsigned divisor, RateClass& rc) {
       if (m.divisor == divisor)
         if (auto c = m.client.lock()) flush_clients_.push_back(std::move(c));
   }
+  if (sends_ != nullptr) sends_->flush_coming();
   for (const auto& c : flush_clients_) c->send_telemetry(shared);
   flush_clients_.clear();  // holds no session past its send
+  if (sends_ != nullptr) sends_->kick();
 }
 
 void StreamHub::broadcast(std::string message) {

@@ -18,6 +18,7 @@
 namespace telerobot::server {
 
 class Metrics;
+class SendBatch;
 
 // What a stream connection offers the hub. Both calls may come from any thread and must
 // not block: implementations post to their own strand.
@@ -75,6 +76,8 @@ class StreamHub {
   void close_all();
 
   double control_rate_hz() const { return control_rate_hz_; }
+  // The streams' batched sends: told when a flush is handed out (before the hub starts).
+  void set_send_batch(SendBatch* sends) { sends_ = sends; }
 
  private:
   struct Member {
@@ -99,6 +102,7 @@ class StreamHub {
   std::atomic<bool> changed_{false};
   std::atomic<std::size_t> member_count_{0};
   std::vector<control::TelemetrySample> gathered_;  // on_samples's side only
+  SendBatch* sends_ = nullptr;
 
   boost::asio::strand<boost::asio::any_io_executor> strand_;
   double control_rate_hz_;

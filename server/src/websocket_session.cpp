@@ -15,6 +15,7 @@
 #include "live_watchdog.hpp"
 #include "metrics.hpp"
 #include "net_fail.hpp"
+#include "send_batch.hpp"
 
 namespace telerobot::server {
 
@@ -80,6 +81,7 @@ void WebsocketSession::run(beast::http::request<beast::http::string_body> reques
   // From here on the connection's records are sent by the sink (the handshake is done and the
   // HTTP session has nothing unsent): the upgrade's answer first, then every message.
   sink_.attach(ssl_, weak_from_this());
+  sink_.use_batch(ctx_.sends);  // telemetry through the batch, when there is one
   {
     // Telemetry, events and estop answers go out when written: Nagle's algorithm would hold a
     // message while the previous one's ACK (delayed by the client up to 40 ms) is outstanding.
@@ -186,10 +188,14 @@ void WebsocketSession::send_telemetry(std::shared_ptr<const std::string> samples
   auto deliver = [self = shared_from_this(), s = std::move(samples)]() mutable {
     self->enqueue(Outgoing{true, std::move(s)});
   };
+  // Deferred, not posted: called from the hub's flush on an I/O thread, the deliveries of a
+  // flush wait in that thread's own queue until the flush returns, and are then run by it
+  // one after another rather than each waking the other I/O thread (who would do one in a few
+  // microseconds and sleep again, a wake-up per client).
   if (strand_)
-    net::post(*strand_, std::move(deliver));
+    net::defer(*strand_, std::move(deliver));
   else
-    net::post(ws_.get_executor(), std::move(deliver));
+    net::defer(ws_.get_executor(), std::move(deliver));
 }
 
 void WebsocketSession::send_message(std::shared_ptr<const std::string> message) {
@@ -318,11 +324,13 @@ bool WebsocketSession::write_direct(std::string_view prefix, std::string_view bo
       frame_.push_back(static_cast<char>((length >> shift) & 0xff));
   }
   frame_.append(prefix).append(body).append(suffix);
+  sink_.batch_next(true);  // this frame's records may go with other streams' (send_batch.hpp)
   for (std::size_t done = 0; done < frame_.size();) {
     std::size_t n = 0;
     // A frame over 16 KB is several records: with Asio's partial-write mode each call writes one.
     if (SSL_write_ex(ssl_, frame_.data() + done, frame_.size() - done, &n) != 1 || n == 0) {
       ERR_clear_error();  // the thread's error queue serves every connection on it
+      sink_.batch_next(false);
       spdlog::debug("stream {}: write failed, closing", id_);
       beast::get_lowest_layer(ws_).cancel();
       writing_ = false;
@@ -331,6 +339,7 @@ bool WebsocketSession::write_direct(std::string_view prefix, std::string_view bo
     }
     done += n;
   }
+  sink_.batch_next(false);
   ++ctx_.metrics.ws_messages_sent;
   ctx_.metrics.ws_bytes_sent += length;                             // payload bytes, as Beast counts them
   if (frame_.capacity() > (64u << 10)) std::string().swap(frame_);  // not kept after a large message

@@ -109,3 +109,61 @@ test('a client that stops reading and floods pings is closed once its pongs pile
   assert.equal(health.status, 200);
   fast.close();
 });
+
+// Batched sends (server/src/send_batch.hpp): a flush's telemetry for many streams goes to the
+// kernel through io_uring, many sends in one system call. What a client sees must not change.
+async function counters(server) {
+  const m = await api(server, 'GET', '/metrics', { token: TOKENS.observer });
+  const value = (name) => Number(m.body.match(new RegExp(`^${name} (\\d+)$`, 'm'))[1]);
+  return { batches: value('telerobot_stream_send_batches_total'), sends: value('telerobot_stream_batched_sends_total'),
+    sent: value('telerobot_stream_messages_sent_total') };
+}
+
+async function fanOut(server, n, seconds) {
+  const clients = Array.from({ length: n }, () => openStream(server, { token: TOKENS.observer }));
+  await Promise.all(clients.map((c) => c.opened));
+  for (const c of clients) c.send({ type: 'subscribe', rate_hz: 1000 });
+  await Promise.all(clients.map((c) => c.waitFor((m) => m.type === 'subscribed')));
+  await sleep(300);
+  const before = await counters(server);
+  const starts = clients.map((c) => telemetry(c).length);
+  await sleep(seconds * 1000);
+  const after = await counters(server);
+  const runs = clients.map((c, i) => continuity(telemetry(c).slice(starts[i])));
+  const got = clients.map((c, i) => telemetry(c).length - starts[i]);
+  for (const c of clients) c.close();
+  return { before, after, runs, got };
+}
+
+test('the telemetry of 30 streams goes to the kernel many sends to a system call, and each stream still gets every message', async () => {
+  assert.match(s.stderr(), /telemetry sends: through io_uring/, 'the log says how telemetry is sent');
+  const { before, after, runs, got } = await fanOut(s, 30, 2);
+  const batches = after.batches - before.batches;
+  const sends = after.sends - before.sends;
+  console.log(`30 streams, 2 s: ${sends} sends in ${batches} system calls (${(sends / batches).toFixed(1)} each); messages ${Math.min(...got)}..${Math.max(...got)} per stream`);
+  assert.ok(batches > 0, 'batched sends were used');
+  // A flush of 30 streams (each message two TLS records, the first batched) in a few submits.
+  assert.ok(sends / batches >= 5, `${sends} sends in ${batches} system calls`);
+  for (const [i, f] of runs.entries()) {
+    assert.equal(f.seqGaps, 0, `stream ${i}: seq gaps`);
+    assert.equal(f.cycleGaps, 0, `stream ${i}: cycle gaps`);
+    assert.ok(got[i] >= 15, `stream ${i}: about 10 messages a second, got ${got[i]}`);
+  }
+});
+
+test('with stream.batched_sends false every send is its own system call, and the streams get the same', async () => {
+  const t = await startServer({ config: { stream: { flush_interval_s: 0.1, batched_sends: false } } });
+  try {
+    assert.match(t.stderr(), /telemetry sends: one system call each \(turned off \(stream\.batched_sends\)\)/);
+    const { before, after, runs, got } = await fanOut(t, 10, 1.5);
+    assert.equal(after.batches - before.batches, 0);
+    assert.equal(after.sends - before.sends, 0);
+    assert.ok(after.sent - before.sent >= 100, `messages were sent: ${after.sent - before.sent}`);
+    for (const [i, f] of runs.entries()) {
+      assert.equal(f.seqGaps + f.cycleGaps, 0, `stream ${i}: gaps`);
+      assert.ok(got[i] >= 10, `stream ${i}: got ${got[i]}`);
+    }
+  } finally {
+    assert.equal(await t.stop(), 0);
+  }
+});
