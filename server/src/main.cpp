@@ -114,7 +114,7 @@ int run(const Flags& flags) {
   // Declared after ioc: the sessions it may still hold are dropped before it goes (below).
   SendBatch sends(ioc.get_executor(), config.stream.batched_sends, metrics);
   if (sends.enabled())
-    spdlog::info("telemetry sends: through io_uring, up to 256 in one system call");
+    spdlog::info("telemetry sends: through io_uring, up to 32 in one system call");
   else
     spdlog::info("telemetry sends: one system call each ({})", sends.unavailable_reason());
   StreamHub hub(ioc.get_executor(), control_rate_hz, config.stream.flush_interval_s, metrics,

@@ -18,8 +18,12 @@
 namespace telerobot::server {
 
 namespace {
-constexpr unsigned kRingEntries = 256;
-}
+// Sends per io_uring_enter. The kernel does them all before it returns, without a point where
+// it could be preempted (this kernel runs PREEMPT_NONE by default): 32 keep that under about
+// 0.2 ms here, so the real-time loop's wake-up on the same CPU is not held up by a whole flush.
+constexpr unsigned kRingEntries = 32;
+constexpr std::size_t kSpareBuffers = 256;
+}  // namespace
 
 struct SendBatch::State {
   struct Entry {
@@ -115,7 +119,7 @@ struct SendBatch::State {
         for (auto& e : s.working) {
           e.bytes.clear();
           // Buffers for the next flush, a TLS record each (at most 16 KB and a little).
-          if (s.spare.size() < kRingEntries && e.bytes.capacity() <= 20 * 1024)
+          if (s.spare.size() < kSpareBuffers && e.bytes.capacity() <= 20 * 1024)
             s.spare.push_back(std::move(e.bytes));
         }
         s.working.clear();

@@ -4,7 +4,7 @@
 // A flush sends one message to each of N streams: N send() calls, and on this VM a system call
 // costs about a microsecond before the kernel does any TCP work (about a tenth of a message's
 // whole cost). The batch gathers those sends and hands them to the kernel through io_uring, up
-// to 256 in one io_uring_enter, from a handler posted to the I/O threads once per batch.
+// to 32 in one io_uring_enter, from a handler that runs after the flush's deliveries.
 // Each send is non-blocking (MSG_DONTWAIT): the kernel does it while io_uring_enter runs and
 // its result (bytes sent, or -EAGAIN when the socket is full, or the error) is there when the
 // call returns, as send() would have given it. Nothing waits for a socket here: what a socket
