@@ -85,7 +85,8 @@ bool CipherSink::use_batch(SendBatch* batch) {
   if (ec) return false;
   // Asio leaves an accepted socket in epoll until close() removes it, which a duplicate would
   // prevent: released and assigned again, it is a "possible duplicate" that Asio removes from
-  // epoll itself when it closes it. Nothing is pending on it yet (the upgrade's answer is sent).
+  // epoll itself when it closes it. No operation has started on it yet (the handshake is done; the
+  // upgrade's answer is written through the sink, after this).
   const int fd = socket_.release(ec);
   if (ec) return false;
   socket_.assign(protocol, fd, ec);

@@ -54,7 +54,9 @@ struct SendBatch::State {
   // Sends entries [begin, end) of `working` with one io_uring_enter and fills their results.
   void submit(std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      io_uring_sqe* sqe = io_uring_get_sqe(&ring);  // the ring is empty: there is room for kRingEntries
+      // Never null: at most kRingEntries are prepared, each time after a submit that took all
+      // (one that did not leaves the batch broken, and it is not used again).
+      io_uring_sqe* sqe = io_uring_get_sqe(&ring);
       Entry& e = working[i];
       io_uring_prep_send(sqe, e.fd, e.bytes.data(), e.bytes.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
       io_uring_sqe_set_data64(sqe, i);

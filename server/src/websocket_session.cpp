@@ -190,7 +190,7 @@ void WebsocketSession::send_telemetry(std::shared_ptr<const std::string> samples
   };
   // Deferred, not posted: called from the hub's flush on an I/O thread, the deliveries of a
   // flush wait in that thread's own queue until the flush returns, and are then run by it
-  // one after another rather than each waking the other I/O thread (who would do one in a few
+  // one after another rather than each waking the other I/O thread (which would do one in a few
   // microseconds and sleep again, a wake-up per client).
   if (strand_)
     net::defer(*strand_, std::move(deliver));
