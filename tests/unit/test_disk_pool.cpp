@@ -63,8 +63,10 @@ TEST(DiskPool, BlockedJobsHoldOnlyTheirThreadsAndTheQueueIsBoundedButForContinua
   EXPECT_GE(b.oldest_wait_s, 0.04);
   EXPECT_EQ(delivered, 0);
   gate->release();  // the disk answers
+  // A job's delivery runs inside the job, so the last job may still count as running for a
+  // moment after its delivery: wait for both.
   for (auto t0 = std::chrono::steady_clock::now();
-       delivered < 6 && std::chrono::steady_clock::now() - t0 < 5s;)
+       (delivered < 6 || pool.backlog().jobs != 0) && std::chrono::steady_clock::now() - t0 < 5s;)
     std::this_thread::sleep_for(1ms);
   EXPECT_EQ(delivered, 6);
   EXPECT_EQ(pool.backlog().jobs, 0u);
