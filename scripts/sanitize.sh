@@ -46,8 +46,9 @@ integration() {  # dir suites...
     [ "$suite" = estop_reach ] && ubsan="$ubsan:suppressions=$root/tests/sanitizers/ubsan-fd-exhaustion.supp"
     local stall="$root/$normal/tests/telerobot-test-stall-file"  # disk.test.mjs's hung disk
     [ -x "$stall" ] || stall=
+    local deny="$root/$normal/tests/telerobot-test-deny-syscall"  # stream_writes.test.mjs
     UBSAN_OPTIONS=$ubsan TELEROBOTD="$root/$dir/bin/telerobotd" TELEROBOTCTL="$root/$normal/bin/telerobotctl" TELEROBOT_SOURCE_DIR="$root" \
-      TELEROBOT_STALL_FILE="$stall" \
+      TELEROBOT_STALL_FILE="$stall" TELEROBOT_DENY_SYSCALL="$deny" \
       TELEROBOT_SERVER_LOG="$root/$dir/server-$suite.log" timeout -k 10 600 node --test "tests/integration/$suite.test.mjs" >"$dir/integration-$suite.log" 2>&1 \
       || { failed=1; log "FAILED: $suite (log: $dir/integration-$suite.log)"; tail -60 "$dir/integration-$suite.log"
         grep -E -A30 "ERROR: |runtime error|WARNING: ThreadSanitizer|SUMMARY: " "$dir/server-$suite.log" | head -80; }

@@ -89,13 +89,18 @@ if(TELEROBOT_BUILD_SERVER AND TARGET telerobot::server)
   add_subdirectory(fuzz)
 endif()
 
+# A command run with system calls refused as by a container's seccomp profile
+# (tools/deny_syscall.c), for tests/integration/stream_writes.test.mjs.
+enable_language(C)
+add_executable(telerobot-test-deny-syscall tools/deny_syscall.c)
+set_target_properties(telerobot-test-deny-syscall PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+
 # A file on a disk that hangs (tools/stall_file.c, FUSE), for tests/integration/disk.test.mjs.
 find_package(PkgConfig)
 if(PKG_CONFIG_FOUND)
   pkg_check_modules(FUSE3 IMPORTED_TARGET fuse3)
 endif()
 if(FUSE3_FOUND)
-  enable_language(C)
   add_executable(telerobot-test-stall-file tools/stall_file.c)
   target_link_libraries(telerobot-test-stall-file PRIVATE PkgConfig::FUSE3 Threads::Threads)
   set_target_properties(telerobot-test-stall-file PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

@@ -13,7 +13,8 @@ add_test(NAME integration_npm_deps
 set_tests_properties(integration_npm_deps PROPERTIES FIXTURES_SETUP telerobot_npm LABELS integration)
 
 # mqtt (issue 10) starts its own mosquitto (Debian's) on a free loopback port.
-# disk hangs a disk with tests/tools/stall_file.c (FUSE; root).
+# disk hangs a disk with tests/tools/stall_file.c (FUSE; root). stream_writes refuses io_uring
+# with tests/tools/deny_syscall.c.
 set(TELEROBOT_STALL_FILE "")
 if(TARGET telerobot-test-stall-file)
   set(TELEROBOT_STALL_FILE "$<TARGET_FILE:telerobot-test-stall-file>")
@@ -25,5 +26,5 @@ foreach(suite routes bad_input motion stream stream_writes records limits hostil
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(integration_${suite} PROPERTIES
     LABELS integration TIMEOUT 240 RESOURCE_LOCK telerobotd FIXTURES_REQUIRED telerobot_npm
-    ENVIRONMENT "TELEROBOTD=$<TARGET_FILE:telerobotd>;TELEROBOTCTL=$<TARGET_FILE:telerobotctl>;TELEROBOT_SOURCE_DIR=${PROJECT_SOURCE_DIR};TELEROBOT_BENCH_LATENCY=$<TARGET_FILE:telerobot-bench-latency>;TELEROBOT_STALL_FILE=${TELEROBOT_STALL_FILE}")
+    ENVIRONMENT "TELEROBOTD=$<TARGET_FILE:telerobotd>;TELEROBOTCTL=$<TARGET_FILE:telerobotctl>;TELEROBOT_SOURCE_DIR=${PROJECT_SOURCE_DIR};TELEROBOT_BENCH_LATENCY=$<TARGET_FILE:telerobot-bench-latency>;TELEROBOT_STALL_FILE=${TELEROBOT_STALL_FILE};TELEROBOT_DENY_SYSCALL=$<TARGET_FILE:telerobot-test-deny-syscall>")
 endforeach()

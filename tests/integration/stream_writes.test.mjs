@@ -5,7 +5,9 @@
 // TLS fails), a pong lost; and that a client which stops reading cannot pile up memory.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, api, openStream, TOKENS, sleep, memoryOf } from './lib/server.mjs';
+import fs from 'node:fs';
+import path from 'node:path';
+import { startServer, api, openStream, TOKENS, sleep, memoryOf, SOURCE_DIR } from './lib/server.mjs';
 
 let s;
 // 0.1 s flush windows: at the full rate a message carries 100 samples, about 25 KB, more
@@ -163,6 +165,62 @@ test('with stream.batched_sends false every send is its own system call, and the
       assert.equal(f.seqGaps + f.cycleGaps, 0, `stream ${i}: gaps`);
       assert.ok(got[i] >= 10, `stream ${i}: got ${got[i]}`);
     }
+  } finally {
+    assert.equal(await t.stop(), 0);
+  }
+});
+
+// Where io_uring is refused (a container's seccomp profile: Docker's default answers EPERM; or
+// kernel.io_uring_disabled), telemetry goes one send() each, and the streams get the same.
+// tests/tools/deny_syscall.c refuses the calls as such a profile does.
+const DENY = process.env.TELEROBOT_DENY_SYSCALL ?? path.join(SOURCE_DIR, 'build/tests/telerobot-test-deny-syscall');
+
+test('where io_uring cannot be set up (seccomp refuses it), the log says so and every send is its own system call', async () => {
+  assert.ok(fs.existsSync(DENY), `${DENY} is built with the tests`);
+  const t = await startServer({ config: { stream: { flush_interval_s: 0.1 } }, wrap: () => [DENY, 'io_uring_setup', 'EPERM'] });
+  try {
+    assert.match(t.stderr(), /telemetry sends: one system call each \(io_uring is not available: Operation not permitted\)/);
+    const { before, after, runs, got } = await fanOut(t, 10, 1.5);
+    assert.equal(after.batches - before.batches, 0);
+    assert.ok(after.sent - before.sent >= 100, `messages were sent: ${after.sent - before.sent}`);
+    for (const [i, f] of runs.entries()) {
+      assert.equal(f.seqGaps + f.cycleGaps, 0, `stream ${i}: gaps`);
+      assert.ok(got[i] >= 10, `stream ${i}: got ${got[i]}`);
+    }
+  } finally {
+    assert.equal(await t.stop(), 0);
+  }
+});
+
+test('where io_uring is set up but its sends are refused, the first flush falls back to send() with nothing lost, and no stream fails', async () => {
+  assert.ok(fs.existsSync(DENY), `${DENY} is built with the tests`);
+  const t = await startServer({ config: { stream: { flush_interval_s: 0.1 } }, wrap: () => [DENY, 'io_uring_enter', 'EPERM'] });
+  try {
+    assert.match(t.stderr(), /telemetry sends: through io_uring/, 'set up as usual');
+    const streams = Array.from({ length: 10 }, () => openStream(t, { token: TOKENS.observer }));
+    await Promise.all(streams.map((c) => c.opened));
+    for (const c of streams) c.send({ type: 'subscribe', rate_hz: 1000 });
+    await Promise.all(streams.map((c) => c.waitFor((m) => m.type === 'subscribed')));
+    // The first telemetry of every stream was the first batch: refused, and sent directly.
+    await Promise.all(streams.map((c) => c.waitFor((m) => m.type === 'telemetry')));
+    const fellBack = /io_uring sends: submitted 0 of \d+ \(Operation not permitted\), 0 completed; sending one system call each from now on/;
+    for (const t0 = Date.now(); !fellBack.test(t.stderr()) && Date.now() - t0 < 3000;) await sleep(20);
+    assert.match(t.stderr(), fellBack);
+    const before = await counters(t);
+    const starts = streams.map((c) => telemetry(c).length);
+    await sleep(1500);
+    const after = await counters(t);
+    assert.equal(after.batches - before.batches, 0, 'the batch is not tried again');
+    assert.ok(after.sent - before.sent >= 100, `messages were sent: ${after.sent - before.sent}`);
+    for (const [i, c] of streams.entries()) {
+      const all = telemetry(c);
+      assert.equal(all[0].seq, 1, `stream ${i}: its first message (in the refused batch) arrived`);
+      assert.equal(continuity(all).seqGaps, 0, `stream ${i}: a message lost (seq gap) from its first on`);
+      assert.equal(continuity(all.slice(starts[i])).cycleGaps, 0, `stream ${i}: cycle gaps at the full rate`);
+      assert.ok(all.length - starts[i] >= 10, `stream ${i}: got ${all.length - starts[i]}`);
+      assert.equal(c.ws.readyState, 1, `stream ${i} is still open`);
+    }
+    for (const c of streams) c.close();
   } finally {
     assert.equal(await t.stop(), 0);
   }
