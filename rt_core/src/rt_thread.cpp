@@ -81,6 +81,17 @@ std::string lock_process_memory(std::size_t keep_freed_bytes) {
   return {};
 }
 
+std::string set_default_thread_stack(std::size_t bytes) {
+  pthread_attr_t attr;
+  if (const int e = pthread_getattr_default_np(&attr); e != 0)
+    return std::string("pthread_getattr_default_np: ") + std::strerror(e);
+  int e = pthread_attr_setstacksize(&attr, bytes);
+  if (e == 0) e = pthread_setattr_default_np(&attr);
+  pthread_attr_destroy(&attr);
+  if (e != 0) return "a default thread stack of " + std::to_string(bytes) + " bytes: " + std::strerror(e);
+  return {};
+}
+
 RtThread::RtThread(ControlLoop& loop, double period_s, RtThreadOptions options)
     : loop_(loop), period_ns_(static_cast<int64_t>(std::llround(period_s * 1e9))), options_(options) {}
 

@@ -25,6 +25,7 @@
 #include "telerobot/control/controller.hpp"
 #include "telerobot/planner/time_scaling.hpp"
 #include "telerobot/plant/simulated_arm.hpp"
+#include "telerobot/rt/rt_thread.hpp"
 #include "telerobot/wire/json_io.hpp"
 #include "tls.hpp"
 #include "worker.hpp"
@@ -303,7 +304,11 @@ int run(const Flags& flags) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Before any thread: each thread's stack is locked whole with the loop's mlockall.
+  const std::string stack_warning =
+      telerobot::rt::set_default_thread_stack(telerobot::rt::kDefaultThreadStack);
   spdlog::set_default_logger(spdlog::stderr_color_mt("telerobotd"));
+  if (!stack_warning.empty()) spdlog::warn("threads keep glibc's default stack: {}", stack_warning);
   CLI::App app{"telerobotd: the local controller's HTTPS/WSS server"};
   Flags flags;
   app.add_option("--config", flags.config, "server configuration file")->capture_default_str();

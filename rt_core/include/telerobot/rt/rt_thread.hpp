@@ -29,6 +29,15 @@ void mark_loop_thread(bool in_loop) noexcept;
 // malloc as it is.
 std::string lock_process_memory(std::size_t keep_freed_bytes);
 
+// The stack size of threads created from here on that do not set their own (std::thread's
+// included): glibc's default is RLIMIT_STACK, 8 MiB, and under mlockall(MCL_FUTURE) or
+// MCL_CURRENT every such stack is faulted in and locked whole. Call it first thing in main(),
+// before any thread. Empty when it took effect; otherwise why not.
+std::string set_default_thread_stack(std::size_t bytes);
+// telerobotd's: every integration suite passed with 128 KiB (stop 26), so 1 MiB leaves 8x for
+// paths the tests do not reach and for the sanitizers' larger frames.
+inline constexpr std::size_t kDefaultThreadStack = std::size_t{1} << 20;
+
 struct RtThreadOptions {
   int priority = 80;  // SCHED_FIFO priority, 0 for a normal thread
   int cpu = -1;       // pin to this CPU, -1 for none
