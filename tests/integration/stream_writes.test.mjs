@@ -153,10 +153,12 @@ test('the telemetry of 30 streams goes to the kernel many sends to a system call
   }
 });
 
-test('with stream.batched_sends false every send is its own system call, and the streams get the same', async () => {
-  const t = await startServer({ config: { stream: { flush_interval_s: 0.1, batched_sends: false } } });
+// A server whose every telemetry send is its own system call (what its log says first): 10
+// streams at the full rate still get every message.
+async function expectDirectSends(options, logSays) {
+  const t = await startServer({ config: { stream: { flush_interval_s: 0.1, ...options.stream } }, wrap: options.wrap });
   try {
-    assert.match(t.stderr(), /telemetry sends: one system call each \(turned off \(stream\.batched_sends\)\)/);
+    assert.match(t.stderr(), logSays);
     const { before, after, runs, got } = await fanOut(t, 10, 1.5);
     assert.equal(after.batches - before.batches, 0);
     assert.equal(after.sends - before.sends, 0);
@@ -168,6 +170,11 @@ test('with stream.batched_sends false every send is its own system call, and the
   } finally {
     assert.equal(await t.stop(), 0);
   }
+}
+
+test('with stream.batched_sends false every send is its own system call, and the streams get the same', async () => {
+  await expectDirectSends({ stream: { batched_sends: false } },
+    /telemetry sends: one system call each \(turned off \(stream\.batched_sends\)\)/);
 });
 
 // Where io_uring is refused (a container's seccomp profile: Docker's default answers EPERM; or
@@ -177,19 +184,8 @@ const DENY = process.env.TELEROBOT_DENY_SYSCALL ?? path.join(SOURCE_DIR, 'build/
 
 test('where io_uring cannot be set up (seccomp refuses it), the log says so and every send is its own system call', async () => {
   assert.ok(fs.existsSync(DENY), `${DENY} is built with the tests`);
-  const t = await startServer({ config: { stream: { flush_interval_s: 0.1 } }, wrap: () => [DENY, 'io_uring_setup', 'EPERM'] });
-  try {
-    assert.match(t.stderr(), /telemetry sends: one system call each \(io_uring is not available: Operation not permitted\)/);
-    const { before, after, runs, got } = await fanOut(t, 10, 1.5);
-    assert.equal(after.batches - before.batches, 0);
-    assert.ok(after.sent - before.sent >= 100, `messages were sent: ${after.sent - before.sent}`);
-    for (const [i, f] of runs.entries()) {
-      assert.equal(f.seqGaps + f.cycleGaps, 0, `stream ${i}: gaps`);
-      assert.ok(got[i] >= 10, `stream ${i}: got ${got[i]}`);
-    }
-  } finally {
-    assert.equal(await t.stop(), 0);
-  }
+  await expectDirectSends({ wrap: () => [DENY, 'io_uring_setup', 'EPERM'] },
+    /telemetry sends: one system call each \(io_uring is not available: Operation not permitted\)/);
 });
 
 test('where io_uring is set up but its sends are refused, the first flush falls back to send() with nothing lost, and no stream fails', async () => {
