@@ -58,8 +58,12 @@ int main(int argc, char** argv) {
   char* names = strdup(argv[1]);
   for (char *save = NULL, *name = strtok_r(names, ",", &save); name; name = strtok_r(NULL, ",", &save)) {
     const int nr = number_of(name);
-    if (nr < 0 || count == 8) {
+    if (nr < 0) {
       fprintf(stderr, "%s: system call %s: not one this tool knows\n", argv[0], name);
+      return 2;
+    }
+    if (count == 8) {
+      fprintf(stderr, "%s: at most 8 system calls\n", argv[0]);
       return 2;
     }
     nrs[count++] = nr;

@@ -1,6 +1,7 @@
 // Threads' stacks (rt::set_default_thread_stack): glibc gives every thread an 8 MiB stack unless
 // told otherwise, and the loop's mlockall locks each one whole. telerobotd sets a smaller
-// default first thing; a thread that asks for its own size keeps it.
+// default first thing. (Each test runs in a process of its own under ctest: the first reads
+// glibc's default before changing it.)
 #include <gtest/gtest.h>
 #include <pthread.h>
 
