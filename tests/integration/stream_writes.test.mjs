@@ -197,7 +197,7 @@ test('where io_uring is set up but its sends are refused, the first flush falls 
     await Promise.all(streams.map((c) => c.opened));
     for (const c of streams) c.send({ type: 'subscribe', rate_hz: 1000 });
     await Promise.all(streams.map((c) => c.waitFor((m) => m.type === 'subscribed')));
-    // The first telemetry of every stream was the first batch: refused, and sent directly.
+    // The first batch is refused and its sends are made directly; later ones go direct at once.
     await Promise.all(streams.map((c) => c.waitFor((m) => m.type === 'telemetry')));
     const fellBack = /io_uring sends: submitted 0 of \d+ \(Operation not permitted\), 0 completed; sending one system call each from now on/;
     for (const t0 = Date.now(); !fellBack.test(t.stderr()) && Date.now() - t0 < 3000;) await sleep(20);
@@ -210,7 +210,7 @@ test('where io_uring is set up but its sends are refused, the first flush falls 
     assert.ok(after.sent - before.sent >= 100, `messages were sent: ${after.sent - before.sent}`);
     for (const [i, c] of streams.entries()) {
       const all = telemetry(c);
-      assert.equal(all[0].seq, 1, `stream ${i}: its first message (in the refused batch) arrived`);
+      assert.equal(all[0].seq, 1, `stream ${i}: its first message arrived (seq 1)`);
       assert.equal(continuity(all).seqGaps, 0, `stream ${i}: a message lost (seq gap) from its first on`);
       assert.equal(continuity(all.slice(starts[i])).cycleGaps, 0, `stream ${i}: cycle gaps at the full rate`);
       assert.ok(all.length - starts[i] >= 10, `stream ${i}: got ${all.length - starts[i]}`);
